@@ -262,7 +262,9 @@ def info(
             col, justify="left" if col in ("subset", "kind") else "right", no_wrap=True
         )
     labels = Table(
-        title="labels over the ok cases (arcsec): min / mean / max", title_justify="left"
+        title="labels over the ok cases (arcsec; fault_visibility_db dB, wear_depth_um um): "
+        "min / mean / max",
+        title_justify="left",
     )
     for col in ("subset", "label", "min", "mean", "max"):
         labels.add_column(col, justify="left" if col in ("subset", "label") else "right")

@@ -18,6 +18,8 @@ import numpy as np
 from antpoint.build_identity import build_identity
 from antpoint.dataset.sampling import case_parameters, noise_rng
 from antpoint.dataset.spec import RANDOM_PARAMS, DatasetSpec, SubsetSpec
+from antpoint.dataset.visibility import LABELS as VISIBILITY_LABELS
+from antpoint.dataset.visibility import visibility_labels
 from antpoint.physics.axis import axis_error
 from antpoint.physics.config import rederive, with_updates
 from antpoint.physics.simulate import DOF_NAMES, add_noise, native_case, simulate_batch
@@ -25,7 +27,10 @@ from antpoint.physics.simulate import DOF_NAMES, add_noise, native_case, simulat
 if TYPE_CHECKING:
     from antpoint.native_types import NativeCase
 
-LABELS = ("tilt_arcsec", "wobble_arcsec", "total_arcsec")
+AXIS_LABELS = ("tilt_arcsec", "wobble_arcsec", "total_arcsec")
+#: Every label of a case: its axis error, and how much of its fault the record can show
+#: (:mod:`antpoint.dataset.visibility`).
+LABELS = (*AXIS_LABELS, *VISIBILITY_LABELS)
 
 STATUS_OK, STATUS_DROPPED, STATUS_PENDING = 0, 1, -1
 
@@ -135,10 +140,12 @@ def compute_chunk(
     failed = np.flatnonzero(status != STATUS_OK)
     retried = np.zeros(len(cases), dtype=bool)
     retried[failed] = True
+    ran = list(cases)  # the cases as they last ran (a retried one with its halved step)
     if len(failed):
         halved = [copy.deepcopy(cases[i]) for i in failed]
-        for case in halved:
+        for i, case in zip(failed, halved):
             case["integration"]["step"] *= 0.5
+            ran[i] = case
         rerun = simulate_batch([], native_cases=halved, threads=threads, chunk=len(halved))
         disp[failed], acc[failed] = rerun.displacement, rerun.acceleration
         status[failed], step[failed] = rerun.status, rerun.step
@@ -149,7 +156,7 @@ def compute_chunk(
     support = base["structure"]["support_distance"]
     labels = {name: np.full(len(cases), np.nan) for name in LABELS}
     if ok.any():  # a dropped case's NaN orbit has no axis error
-        for name, values in zip(LABELS, axis_error(disp[ok], support)):
+        for name, values in zip(AXIS_LABELS, axis_error(disp[ok], support)):
             labels[name][ok] = values
     timings["axis_error"] = time.perf_counter() - t0
 
@@ -165,6 +172,10 @@ def compute_chunk(
             clean = add_noise(clean, snr, noise_rng(spec, subset, int(indices[j])), floor)
         signals[j] = clean
     timings["noise"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    labels.update(visibility_labels(ran, measured, columns, ok, threads))
+    timings["visibility"] = time.perf_counter() - t0
 
     return ChunkResult(
         subset=subset.name,

@@ -30,7 +30,8 @@ kind, a case count, a sampling method and the ranges of its design parameters::
     defect_width_mm = [0.5, 8.0] # [low, high], or one number for a fixed value
     defect_depth_mm = [0.01, 0.5]
 
-The built-in spec ``paper`` is ``paper.toml`` beside this module. A parsed spec turns back into
+The built-in specs ``paper`` and ``paper-robust`` are ``paper.toml`` and ``paper-robust.toml``
+beside this module. A parsed spec turns back into
 canonical TOML (:func:`spec_to_toml`); that text is stored in every dataset file, and a resumed
 build must match it exactly.
 """
@@ -107,7 +108,7 @@ WEAR_DUTIES = ("rotation", "sweep")
 
 _SUBSET_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
-BUILTIN_SPECS = ("paper",)
+BUILTIN_SPECS = ("paper", "paper-robust")
 
 
 @dataclass(frozen=True)
