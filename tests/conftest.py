@@ -50,3 +50,29 @@ def model_evaluation(trained_model):
 
     model, _, data = trained_model
     return evaluate(model, data, threads=1)
+
+
+@pytest.fixture(scope="session")
+def kind_dataset(tmp_path_factory):
+    """The synthetic dataset with the kind labels (``ml_fixtures.write_kind_dataset``)."""
+    from ml_fixtures import write_kind_dataset
+
+    return write_kind_dataset(tmp_path_factory.mktemp("kinds") / "kinds.h5")
+
+
+@pytest.fixture(scope="session")
+def kind_model(kind_dataset, tmp_path_factory):
+    """(model, checkpoint path, dataset): a GRU with the kind and width heads trained on the
+    kind dataset's three subsets and three channels."""
+    import torch
+
+    from antpoint.ml.checkpoint import save_model
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.train import TrainConfig, train
+
+    torch.set_num_threads(1)
+    data = load_dataset(kind_dataset)
+    config = TrainConfig(epochs=40, patience=40, seed=0, threads=1, kind_weight=1.0)
+    model = train(data, config)
+    path = save_model(model, tmp_path_factory.mktemp("kind_model") / "kinds.pt")
+    return model, path, data

@@ -138,3 +138,68 @@ def rewrite_checkpoint(src: Path, dst: Path, header=None, arrays=None) -> Path:
             np.save(buf, value)
             z.writestr(f"arrays/{name}.npy", buf.getvalue())
     return dst
+
+
+def write_kind_dataset(path: Path, n: int = 150, seed: int = 1) -> Path:
+    """A synthetic dataset with the labels the kind rule reads (``fault_visibility_db``,
+    ``wear_depth_um``): S1 inner and S2 outer spalls, half of them untouched (no impacts,
+    the floor visibility), the others with impacts every 40 (inner) or 23 (outer) samples
+    whose amplitude grows with the width; S3 wear whose depth adds a 1.2 kHz tone."""
+    import h5py
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(N_SAMPLES) / FS
+    with h5py.File(path, "w") as f:
+        f.attrs.update(
+            format="antpoint-dataset",
+            format_version=1,
+            antpoint_version="test",
+            spec='name = "synthetic-kinds"\npreset = "antenna"\nseed = 1\n',
+            spec_name="synthetic-kinds",
+            seed=seed,
+            complete=True,
+        )
+        for name, kind, period in (("S1", "inner", 40), ("S2", "outer", 23), ("S3", "wear", 0)):
+            a = rng.uniform(0.5, 2.0, n)
+            width = rng.uniform(0.5, 8.0, n)
+            shows = rng.random(n) < 0.5 if period else np.zeros(n, bool)
+            b = np.where(shows, 0.5 + width / 4.0, 0.0)
+            depth = rng.uniform(0.0, 6.0, n) if kind == "wear" else np.zeros(n)
+            signals = np.empty((n, N_SAMPLES, len(CHANNELS)))
+            for i in range(n):
+                x = case_signals(a[i], 0.0, rng)
+                if shows[i]:
+                    impacts = np.zeros(N_SAMPLES)
+                    for s in range(int(rng.integers(0, period)), N_SAMPLES, period):
+                        k = np.arange(N_SAMPLES - s)
+                        impacts[s:] += b[i] * np.exp(-k / 4.0) * np.sin(2 * np.pi * 3000 * k / FS)
+                    x += impacts[:, None]
+                x += 0.4 * depth[i] * np.sin(2 * np.pi * 1200.0 * t)[:, None]
+                signals[i] = x
+            g = f.create_group(name)
+            g.attrs.update(
+                fault_kind=kind,
+                n_cases=n,
+                fs=FS,
+                duration=N_SAMPLES / FS,
+                channels=list(CHANNELS),
+                preset="test",
+                noise_snr_db=np.nan,
+                train_fraction=0.7,
+                complete=True,
+            )
+            g["signals"] = signals.astype(np.float32)
+            total = label_of(a, b) + 0.3 * depth
+            g["labels/total_arcsec"] = total
+            g["labels/tilt_arcsec"] = 0.6 * total
+            g["labels/wobble_arcsec"] = 0.8 * total
+            g["labels/fault_visibility_db"] = np.where(shows, 20.0 + 5.0 * b, -200.0)
+            g["labels/wear_depth_um"] = depth
+            if period:
+                g["params/defect_width_mm"] = width
+            g["params/wear_hours"] = depth * 900.0
+            g["status"] = np.zeros(n, dtype=np.int8)
+            order = rng.permutation(n)
+            g["split/train"] = np.sort(order[: round(0.7 * n)]).astype(np.int64)
+            g["split/test"] = np.sort(order[round(0.7 * n) :]).astype(np.int64)
+    return path

@@ -19,6 +19,7 @@ from antpoint.errors import ConfigError, ModelError  # noqa: E402
 from antpoint.ml.checkpoint import FORMAT_VERSION, load_model, read_header, save_model  # noqa: E402
 from antpoint.ml.gru import NumpyGRU  # noqa: E402
 from antpoint.ml.model import GRURegressor  # noqa: E402
+from antpoint.ml.train import TrainConfig  # noqa: E402
 from antpoint.signal.features import FEATURE_SET  # noqa: E402
 from ml_fixtures import FS, N_SAMPLES, rewrite_checkpoint  # noqa: E402
 
@@ -61,7 +62,7 @@ def test_the_checkpoint_carries_what_predict_and_the_user_need(trained_model):
     assert h["channels"] == ["left_outer_y"] and h["channel_units"] == ["m/s^2"]
     assert h["targets"] == ["total_arcsec"] and h["subsets"] == ["S1", "S2"]
     assert h["network"]["heads"] == {"head": {"outputs": 1, "of": "targets"}}
-    assert (h["network"]["layers"], h["network"]["hidden"]) == (2, 50)
+    assert (h["network"]["layers"], h["network"]["hidden"]) == (2, TrainConfig().hidden)
     assert len(h["history"]["loss"]) == h["training"]["epochs_run"]
     machine = h["machine"]
     assert machine == data.machine

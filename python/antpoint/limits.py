@@ -92,6 +92,7 @@ BOUNDS: dict[str, Bound] = {
     "epochs": Bound("a number of epochs", 1, 100_000, integer=True),
     "patience": Bound("a number of epochs", 1, 100_000, integer=True),
     "batch-size": Bound("a number of cases", 1, 1_000_000, integer=True),
+    "hidden": Bound("a number of GRU units", 1, 4096, integer=True),
     "chunk": Bound("a number of cases", 1, 1_000_000, integer=True),
     "hop": Bound("a number of samples", 1, 1_000_000_000, integer=True),
     "scale": Bound("a factor of the case counts", 0.0, 1.0e6, low_open=True),

@@ -2,7 +2,9 @@
 
 Loads the model (:mod:`antpoint.ml.checkpoint`), the subsets it was trained on with its
 channels and targets, scores it beside the gradient-boosting baseline
-(:mod:`antpoint.ml.evaluate`) and renders a table, JSON or a plot.
+(:mod:`antpoint.ml.evaluate`) and renders a table, JSON or a plot. A model with the kind and
+width heads (:mod:`antpoint.ml.kinds`) is also scored on the fault's kind and width: the
+``classification`` entries (:func:`add_classification`).
 """
 
 from __future__ import annotations
@@ -102,6 +104,8 @@ def evaluate_command(
             entry["targets"] = {t: r.metrics(k) for k, t in enumerate(model.targets)}
         subsets[name] = entry
 
+    classified = add_classification(model, data, out)
+
     if plot is not None:
         from antpoint.ml.plotting import plot_evaluation
 
@@ -130,3 +134,57 @@ def evaluate_command(
             f"{b['r2']:.4f}" if b else "-",
         )
     Console().print(table)
+    if classified:
+        print_classification(out)
+
+
+def add_classification(model, data, out: dict) -> bool:
+    """Add the kind and width scores to ``out``: ``classification`` at the top level and
+    ``subsets.<S>.classification``; False (nothing added) for a model without the heads or a
+    dataset without the kind labels."""
+    from antpoint.ml.evaluate import classification_metrics, classify
+
+    c = classify(model, data)
+    if c is None:
+        return False
+    top, per_subset = classification_metrics(c)
+    out["classification"] = top
+    for name, entry in per_subset.items():
+        out["subsets"][name]["classification"] = entry
+    return True
+
+
+def print_classification(out: dict) -> None:
+    c = out["classification"]
+    console = Console()
+    classes = c["classes"]
+    acc = c["accuracy"]
+    console.print(
+        f"fault kind on the test split: accuracy {acc:.4f} over {c['n']} cases"
+        if acc is not None
+        else "fault kind: no case whose kind is clear",
+        highlight=False,
+    )
+    table = Table(title="confusion matrix (rows: the kind the record shows; columns: predicted)")
+    table.add_column("shown", justify="left")
+    for k in classes:
+        table.add_column(k, justify="right")
+    table.add_column("recall", justify="right")
+    for k, row in zip(classes, c["confusion_matrix"]["counts"]):
+        r = c["recall"][k]
+        table.add_row(k, *(str(n) for n in row), "-" if r is None else f"{r:.4f}")
+    console.print(table)
+    amb = c["ambiguous"]
+    if amb["n"]:
+        said = ", ".join(f"{k} {n}" for k, n in amb["predicted"].items() if n)
+        console.print(
+            f"{amb['n']} ambiguous case(s) (between the rule's bounds) predicted as: {said}",
+            highlight=False,
+        )
+    widths = [
+        f"{name} {e['classification']['defect_width_rmse_mm']:.3g} mm"
+        for name, e in out["subsets"].items()
+        if e.get("classification", {}).get("defect_width_rmse_mm") is not None
+    ]
+    if widths:
+        console.print(f"defect width RMSE: {', '.join(widths)}", highlight=False)

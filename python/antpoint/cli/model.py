@@ -104,6 +104,7 @@ def info(
         ("sample rate", f"{out['fs_hz']:g} Hz, windows of {out['window_samples']} samples"),
         ("noise", str(out["noise"])),
         ("targets", ", ".join(out["targets"])),
+        ("heads", ", ".join(out["network"].get("heads", {}))),
         ("trained on", ", ".join(out["subsets"])),
         ("training", ", ".join(f"{k} {v}" for k, v in out["training"].items())),
         ("extensions", ", ".join(out["extensions"]) or "-"),

@@ -236,6 +236,14 @@ def predict_command(
         + ("" if out["in_distribution"] else "  [bold yellow](out of distribution)[/]"),
         highlight=False,
     )
+    fault = out.get("fault")
+    if fault is not None:
+        width = fault.get("defect_width_mm")
+        console.print(
+            f"fault kind: [bold]{fault['kind']}[/] (probability {fault['probability']:.3f})"
+            + (f", defect width {width:.3g} mm" if width is not None else ""),
+            highlight=False,
+        )
     table = Table(title="Pointing error at the median axis error")
     for col in ("E (deg)", "ΔA (arcsec)", "ΔA first order (arcsec)", "ΔE (arcsec)"):
         table.add_column(col, justify="right")

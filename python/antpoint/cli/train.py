@@ -1,8 +1,10 @@
 """``antpoint train``: fit the GRU on dataset subsets and write a checkpoint.
 
 Parses the options, loads the subsets (:mod:`antpoint.ml.data`), trains
-(:func:`antpoint.ml.train.train`) with one line per epoch, and writes the checkpoint atomically
-(:func:`antpoint.ml.checkpoint.save_model`). torch is imported only when the command runs.
+(:func:`antpoint.ml.train.train`) with one line per epoch and a progress bar with its ETA on
+stderr (the ETA assumes every epoch runs: early stopping may end sooner), and writes the
+checkpoint atomically (:func:`antpoint.ml.checkpoint.save_model`). torch is imported only when
+the command runs.
 """
 
 from __future__ import annotations
@@ -13,6 +15,14 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 from antpoint.cli.app import app
@@ -55,11 +65,11 @@ def train_command(
     ] = "all",
     epochs: Annotated[
         int, typer.Option("--epochs", help="Most epochs (early stopping may end sooner).")
-    ] = 40,
+    ] = 60,
     patience: Annotated[
         int,
         typer.Option("--patience", help="Epochs without a better validation loss before stopping."),
-    ] = 8,
+    ] = 12,
     seed: Annotated[
         int,
         typer.Option(
@@ -71,7 +81,11 @@ def train_command(
     ] = Device.auto,
     threads: Annotated[
         int | None,
-        typer.Option("--threads", help="CPU threads for torch (default: torch's choice)."),
+        typer.Option(
+            "--threads",
+            help="CPU threads for torch (default: torch's choice; on a busy machine 1 is "
+            "fastest for this small network).",
+        ),
     ] = None,
     channel: Annotated[
         list[str] | None,
@@ -89,6 +103,24 @@ def train_command(
         ),
     ] = InputKind.features,
     batch_size: Annotated[int, typer.Option("--batch-size", help="Cases per optimiser step.")] = 32,
+    hidden: Annotated[
+        int,
+        typer.Option("--hidden", help="GRU units per layer (the paper's network: 50)."),
+    ] = 100,
+    kinds: Annotated[
+        bool,
+        typer.Option(
+            "--kinds/--no-kinds",
+            help="Also learn the fault's kind and a spall's width (where the dataset holds what "
+            "each record shows; docs/learning.md).",
+        ),
+    ] = True,
+    kind_weight: Annotated[
+        float, typer.Option("--kind-weight", help="Weight of the kind's cross-entropy in the loss.")
+    ] = 0.1,
+    width_weight: Annotated[
+        float, typer.Option("--width-weight", help="Weight of the width's MSE in the loss.")
+    ] = 0.1,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print the training summary as one JSON object.")
     ] = False,
@@ -101,8 +133,12 @@ def train_command(
         ("patience", patience),
         ("seed", seed),
         ("batch-size", batch_size),
+        ("hidden", hidden),
     ):
         check_number(name, value)
+    for name, weight in (("--kind-weight", kind_weight), ("--width-weight", width_weight)):
+        if not 0.0 <= weight <= 1e3:
+            raise ConfigError(f"{name} {weight:g}: expected a weight from 0 to 1000")
     check_threads(threads)
     if channel and len(set(channel)) != len(channel):
         twice = next(c for c in channel if channel.count(c) > 1)
@@ -110,7 +146,15 @@ def train_command(
 
     from antpoint.ml.checkpoint import save_model
     from antpoint.ml.data import load_dataset
-    from antpoint.ml.train import EpochReport, TrainConfig, resolve_device, subsets_argument, train
+    from antpoint.ml.train import (
+        BatchReport,
+        EpochReport,
+        TrainConfig,
+        learns_kinds,
+        resolve_device,
+        subsets_argument,
+        train,
+    )
 
     config = TrainConfig(
         epochs=epochs,
@@ -120,6 +164,10 @@ def train_command(
         input_kind=input_kind.value,
         device=device.value,
         threads=threads,
+        hidden=hidden,
+        kinds=kinds,
+        kind_weight=kind_weight,
+        width_weight=width_weight,
     )
     config.check()
     resolve_device(device.value)  # --device cuda without CUDA fails before the dataset is read
@@ -136,16 +184,49 @@ def train_command(
         highlight=False,
     )
 
+    if kinds and not learns_kinds(data, config):
+        progress.print(
+            f"{dataset}: no fault_visibility_db/wear_depth_um labels (built before antpoint "
+            "stored what a record shows): the model learns the axis error only",
+            highlight=False,
+        )
+    # The ETA is to the last epoch the run may take: an upper bound when early stopping ends
+    # it sooner ("at most").
+    bar = Progress(
+        TextColumn("[bold]epoch {task.fields[epoch]}"),
+        BarColumn(bar_width=24),
+        MofNCompleteColumn(),
+        TextColumn("steps"),
+        TimeElapsedColumn(),
+        TextColumn("ETA at most"),
+        TimeRemainingColumn(),
+        console=progress,
+        transient=True,
+    )
+    task = bar.add_task("train", total=None, epoch="1")
+
     def show(r: EpochReport) -> None:
         mark = " [green]*best[/]" if r.best else ""
-        progress.print(
+        bar.console.print(
             f"epoch {r.epoch:>3}/{r.epochs}  loss {r.loss:.3e}  val_loss {r.val_loss:.3e}  "
             f"{r.seconds:6.2f} s{mark}",
             highlight=False,
         )
 
+    def step(b: BatchReport) -> None:
+        # One task over every optimiser step of every epoch the run may take.
+        if not bar.live.is_started:
+            bar.reset(task, total=b.epochs * b.batches, completed=0)
+            bar.start()
+        bar.update(
+            task, completed=(b.epoch - 1) * b.batches + b.batch, epoch=f"{b.epoch}/{b.epochs}"
+        )
+
     start = time.perf_counter()
-    model = train(data, config, on_epoch=show)
+    try:
+        model = train(data, config, on_epoch=show, on_batch=step)
+    finally:
+        bar.stop()
     elapsed = time.perf_counter() - start
     save_model(model, out)
 
@@ -169,6 +250,7 @@ def train_command(
                     "device",
                 )
             },
+            "heads": list(model.net.head_names),
         }
         echo_json(result)
         return
@@ -180,6 +262,7 @@ def train_command(
         ("best epoch", str(t["best_epoch"])),
         ("best validation loss", f"{t['best_val_loss']:.3e}"),
         ("fit / validation cases", f"{t['n_fit']} / {t['n_validation']}"),
+        ("heads", ", ".join(model.net.head_names)),
         ("device", t["device"]),
         ("time", f"{elapsed:.1f} s"),
         ("checkpoint", str(out)),

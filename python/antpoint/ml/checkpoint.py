@@ -132,7 +132,26 @@ def load_model(path: str | Path) -> Predictor:
         raise ModelError(f"{p}: corrupt model checkpoint (the network does not fit its inputs)")
     if not (np.isfinite(spec.fs) and spec.fs > 0):
         raise ModelError(f"{p}: corrupt model checkpoint (sample rate {spec.fs})")
-    return Predictor(spec, norm, targets, net, header, rest, weights)
+    predictor = Predictor(spec, norm, targets, net, header, rest, weights)
+    _check_fault_heads(predictor, p)
+    return predictor
+
+
+def _check_fault_heads(predictor: Predictor, p: Path) -> None:
+    """The kind and width heads' weights against what the header says of them."""
+    from antpoint.ml.kinds import KIND_HEAD, WIDTH_HEAD
+
+    try:
+        heads = predictor.fault_heads
+    except ModelError as exc:
+        raise ModelError(f"{p}: {exc}") from None
+    if heads is None:
+        return
+    net = predictor.network.heads
+    if KIND_HEAD not in net or net[KIND_HEAD][0].shape[0] != len(heads.classes):
+        raise ModelError(f"{p}: corrupt model checkpoint (the kind head does not fit its classes)")
+    if heads.has_width and (WIDTH_HEAD not in net or net[WIDTH_HEAD][0].shape[0] != 1):
+        raise ModelError(f"{p}: corrupt model checkpoint (the width head is not one output)")
 
 
 def _check_file(p: Path) -> Path:

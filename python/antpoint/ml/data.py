@@ -41,6 +41,9 @@ class Subset:
     test: np.ndarray
     #: Every per-case parameter of the file (``params/<name>``), float64 over all cases.
     params: dict[str, np.ndarray] = field(default_factory=dict)
+    #: Every label of the file (``labels/<name>``), float64 over all cases: the targets and
+    #: the others (what the record can show: antpoint.dataset.visibility).
+    all_labels: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass
@@ -321,7 +324,11 @@ def _load_subset(p: Path, g, name: str, channels, targets) -> tuple[Subset, floa
             if values.dtype.kind not in "fiu":
                 raise DatasetError(f"{where}: params/{key} is not numeric")
             params[key] = np.asarray(values[()], dtype=float)
-    return Subset(name, kind, signals, labels, train, test, params), fs
+    all_labels = {}
+    for key, values in g["labels"].items():  # the targets were checked; the others are extras
+        if getattr(values, "shape", None) == (n,) and values.dtype.kind in "fiu":
+            all_labels[key] = np.asarray(values[()], dtype=float)
+    return Subset(name, kind, signals, labels, train, test, params, all_labels), fs
 
 
 def _noise(attrs, where: str) -> float:

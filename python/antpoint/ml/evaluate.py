@@ -132,3 +132,121 @@ def _evaluate(model: Model, data: Dataset, baseline: bool, seed: int) -> Evaluat
             sub.train.copy() if baseline else None,
         )
     return result
+
+
+# ------------------------------------------------------------------ the fault's kind and width
+
+
+@dataclass
+class SubsetClassification:
+    """One subset's test cases: the kind each shows (-1 ambiguous) and the one predicted, the
+    true and predicted spall widths (NaN where the case's kind is not a spall that shows)."""
+
+    name: str
+    true_kind: np.ndarray  # (n_test,) index into classes, -1 ambiguous
+    pred_kind: np.ndarray  # (n_test,)
+    probability: np.ndarray  # (n_test,) of the predicted kind
+    true_width: np.ndarray  # (n_test,) mm
+    pred_width: np.ndarray | None  # (n_test,) mm, the width head's output on every case
+
+
+@dataclass
+class Classification:
+    classes: tuple[str, ...]
+    rule: dict
+    subsets: dict[str, SubsetClassification] = field(default_factory=dict)
+
+
+def classify(model: Model, data: Dataset) -> Classification | None:
+    """The kind (and width) head on the test split of every subset, against the kind each
+    case's record shows by the rule the model learnt with; None for a model without the heads
+    or a dataset without the kind labels."""
+    from antpoint.ml.kinds import (
+        KIND_HEAD,
+        SPALL_KINDS,
+        WIDTH_HEAD,
+        WIDTH_PARAM,
+        has_kind_labels,
+        kind_labels,
+        softmax,
+    )
+
+    heads = getattr(model, "fault_heads", None)
+    if heads is None or not all(has_kind_labels(s.all_labels) for s in data.subsets.values()):
+        return None
+    result = Classification(heads.classes, heads.rule.to_dict())
+    for name, sub in data.subsets.items():
+        kinds = kind_labels(sub.fault_kind, sub.all_labels, heads.rule)[sub.test]
+        raw = model.heads(build_inputs(sub.signals[sub.test], model.spec))  # type: ignore[attr-defined]
+        probs = softmax(raw[KIND_HEAD])
+        spall = np.isin(kinds, [heads.classes.index(k) for k in SPALL_KINDS])
+        width = sub.params.get(WIDTH_PARAM, np.full(sub.signals.shape[0], np.nan))[sub.test]
+        result.subsets[name] = SubsetClassification(
+            name,
+            kinds,
+            np.argmax(probs, axis=1),
+            probs.max(axis=1),
+            np.where(spall, width, np.nan),
+            heads.unscale_width(raw[WIDTH_HEAD]) if heads.has_width else None,
+        )
+    return result
+
+
+def _recall_and_matrix(
+    classes: tuple[str, ...], true: np.ndarray, pred: np.ndarray
+) -> tuple[dict[str, float | None], list[list[int]]]:
+    k = len(classes)
+    matrix = np.zeros((k, k), dtype=np.int64)
+    np.add.at(matrix, (true, pred), 1)
+    recall = {
+        c: (float(matrix[i, i] / matrix[i].sum()) if matrix[i].sum() else None)
+        for i, c in enumerate(classes)
+    }
+    return recall, matrix.tolist()
+
+
+def classification_metrics(c: Classification) -> tuple[dict, dict[str, dict]]:
+    """The ``classification`` entries of ``evaluate --json``: the top level (accuracy over
+    every subset's test cases whose kind is not ambiguous, recall per kind, the confusion
+    matrix, rows the kind shown and columns the kind predicted, the ambiguous cases and how they
+    were classified, the width's RMSE) and one entry per subset (accuracy, width RMSE)."""
+    true = np.concatenate([s.true_kind for s in c.subsets.values()])
+    pred = np.concatenate([s.pred_kind for s in c.subsets.values()])
+    known = true >= 0
+    recall, matrix = _recall_and_matrix(c.classes, true[known], pred[known])
+    ambiguous = np.bincount(pred[~known], minlength=len(c.classes))
+
+    def width_rmse(subs) -> float | None:
+        t = np.concatenate([s.true_width for s in subs])
+        p = [s.pred_width for s in subs]
+        if any(x is None for x in p):
+            return None
+        q = np.concatenate(p)
+        shown = np.isfinite(t)
+        return rmse(t[shown], q[shown]) if shown.any() else None
+
+    top = {
+        "classes": list(c.classes),
+        "n": int(known.sum()),
+        "accuracy": float(np.mean(true[known] == pred[known])) if known.any() else None,
+        "recall": recall,
+        "confusion_matrix": {"rows": "shown", "columns": "predicted", "counts": matrix},
+        "ambiguous": {
+            "n": int((~known).sum()),
+            "predicted": {k: int(n) for k, n in zip(c.classes, ambiguous)},
+        },
+        "defect_width_rmse_mm": width_rmse(list(c.subsets.values())),
+        "rule": c.rule,
+    }
+    per_subset = {}
+    for name, s in c.subsets.items():
+        k = s.true_kind >= 0
+        counts = np.bincount(s.true_kind[k], minlength=len(c.classes))
+        per_subset[name] = {
+            "n": int(k.sum()),
+            "accuracy": float(np.mean(s.true_kind[k] == s.pred_kind[k])) if k.any() else None,
+            "shown": {cls: int(n) for cls, n in zip(c.classes, counts)},
+            "ambiguous": int((~k).sum()),
+            "defect_width_rmse_mm": width_rmse([s]),
+        }
+    return top, per_subset

@@ -29,6 +29,9 @@ from antpoint.signal.features import (
 )
 
 INPUT_KINDS = ("features", "raw")
+_RMS = FEATURE_NAMES.index("rms")
+#: The smallest frame RMS log_rms tells apart (m/s^2): an all-zero frame reads as this.
+LOG_RMS_FLOOR = 1e-9
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,10 @@ class InputSpec:
     frame_length: int = DEFAULT_FRAME_LENGTH
     hop: int = DEFAULT_HOP
     feature_set: str = FEATURE_SET
+    #: With ``kind="features"``: the frame RMS enters as log10(rms / 1 m/s^2) instead of the RMS
+    #: itself. Vibration levels span four decades (a healthy antenna 1e-3 m/s^2, a spall up to
+    #: 50); standardised linearly, every weak record sits at nearly the same input.
+    log_rms: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in INPUT_KINDS:
@@ -95,6 +102,9 @@ def build_inputs(signals: np.ndarray, spec: InputSpec) -> np.ndarray:
     per_channel = np.moveaxis(x, 2, 1)  # (n, channels, samples)
     if spec.kind == "features":
         steps = extract_features(per_channel, spec.fs, spec.frame_length, spec.hop)
+        if spec.log_rms:
+            rms = steps[..., _RMS]
+            steps[..., _RMS] = np.log10(np.maximum(rms, LOG_RMS_FLOOR))
     else:
         steps = frame_signals(per_channel, spec.frame_length, spec.hop)
     # (n, channels, frames, k) -> (n, frames, channels * k): channel-major within a step.

@@ -8,6 +8,11 @@ h_t = (1 - z_t) h_{t-1} + z_t h~_t (NOTES item 17; the printed equation lost the
 The head is linear, without a squashing function: the targets are min-max scaled to [0, 1] on
 the training set, and a test case slightly beyond the training extremes should come out
 slightly beyond [0, 1] rather than be clipped to the training range.
+
+Two more linear heads read the same last hidden state (:mod:`antpoint.ml.kinds`): ``kind_head``
+gives one logit per fault kind (none, inner, outer, wear; softmax), ``width_head`` the spall's
+width, min-max scaled over the training spalls. A model trained on a dataset without the kind
+labels has the regression head alone, as before.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from torch import nn
 from antpoint.ml.data import ACCELERATION_UNIT
 from antpoint.ml.gru import NumpyGRU
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
+from antpoint.ml.kinds import KIND_HEAD, WIDTH_HEAD, FaultHeads
 from antpoint.ml.predictor import REGRESSION_HEAD, Predictor
 
 HIDDEN_UNITS = 50
@@ -28,18 +34,55 @@ GRU_LAYERS = 2
 
 
 class GRURegressor(nn.Module):
-    """(batch, steps, n_inputs) -> (batch, n_outputs)."""
+    """(batch, steps, n_inputs) -> (batch, n_outputs); with ``n_kinds`` and ``width`` also the
+    kind logits and the scaled spall width (:meth:`forward_heads`)."""
 
     def __init__(
-        self, n_inputs: int, n_outputs: int, hidden: int = HIDDEN_UNITS, layers: int = GRU_LAYERS
+        self,
+        n_inputs: int,
+        n_outputs: int,
+        hidden: int = HIDDEN_UNITS,
+        layers: int = GRU_LAYERS,
+        n_kinds: int = 0,
+        width: bool = False,
+        dropout: float = 0.0,
     ):
         super().__init__()
-        self.gru = nn.GRU(n_inputs, hidden, num_layers=layers, batch_first=True)
+        self.gru = nn.GRU(n_inputs, hidden, num_layers=layers, batch_first=True, dropout=dropout)
         self.head = nn.Linear(hidden, n_outputs)
+        # Created after the regression head, so that a model without them draws the same
+        # initial weights as before for the same seed.
+        self.kind_head = nn.Linear(hidden, n_kinds) if n_kinds else None
+        self.width_head = nn.Linear(hidden, 1) if width else None
+
+    def last_hidden(self, x: torch.Tensor) -> torch.Tensor:
+        out, _ = self.gru(x)
+        return out[:, -1, :]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        out, _ = self.gru(x)
-        return self.head(out[:, -1, :])
+        return self.head(self.last_hidden(x))
+
+    def forward_heads(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Every head's output, by its weight name."""
+        h = self.last_hidden(x)
+        out = {REGRESSION_HEAD: self.head(h)}
+        if self.kind_head is not None:
+            out[KIND_HEAD] = self.kind_head(h)
+        if self.width_head is not None:
+            out[WIDTH_HEAD] = self.width_head(h)
+        return out
+
+    @property
+    def head_names(self) -> tuple[str, ...]:
+        return tuple(
+            name
+            for name, present in (
+                (REGRESSION_HEAD, True),
+                (KIND_HEAD, self.kind_head is not None),
+                (WIDTH_HEAD, self.width_head is not None),
+            )
+            if present
+        )
 
     def arch(self) -> dict:
         return {
@@ -62,6 +105,21 @@ class TrainedModel:
     subsets: tuple[str, ...] = ()
     history: dict = field(default_factory=dict)  # per epoch: loss, val_loss, seconds
     meta: dict = field(default_factory=dict)  # training settings, dataset provenance, machine
+    #: The kind and width heads' meaning, or None for a regression-only model.
+    fault_heads: FaultHeads | None = None
+
+    def heads(self, inputs: np.ndarray, batch_size: int = 4096) -> dict[str, np.ndarray]:
+        """Every head's raw output for unstandardised sequences (n, steps, n_inputs)."""
+        self.net.eval()
+        device = next(self.net.parameters()).device
+        z = self.norm.standardise(inputs)
+        parts: dict[str, list[np.ndarray]] = {h: [] for h in self.net.head_names}
+        with torch.no_grad():
+            for start in range(0, z.shape[0], batch_size):
+                xb = torch.from_numpy(z[start : start + batch_size]).to(device)
+                for name, out in self.net.forward_heads(xb).items():
+                    parts[name].append(out.cpu().numpy().astype(float))
+        return {h: np.concatenate(v) if v else np.empty((0, 0)) for h, v in parts.items()}
 
     def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
         """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec."""
@@ -97,7 +155,10 @@ class TrainedModel:
                 "n_inputs": arch["n_inputs"],
                 "hidden": arch["hidden"],
                 "layers": arch["layers"],
-                "heads": {REGRESSION_HEAD: {"outputs": arch["n_outputs"], "of": "targets"}},
+                "heads": {
+                    REGRESSION_HEAD: {"outputs": arch["n_outputs"], "of": "targets"},
+                    **(self.fault_heads.header() if self.fault_heads is not None else {}),
+                },
             },
             "subsets": list(self.subsets),
             "machine": dict(self.meta.get("machine", {})),
@@ -113,7 +174,7 @@ class TrainedModel:
             self.spec,
             self.norm,
             tuple(self.targets),
-            NumpyGRU(weights, arch["layers"], (REGRESSION_HEAD,)),
+            NumpyGRU(weights, arch["layers"], self.net.head_names),
             header,
             {},
             weights,

@@ -1,4 +1,5 @@
-"""The evaluation figure: predicted against true per subset (paper Figs. 20-22), loss curves."""
+"""The evaluation figure: predicted against true per subset (paper Figs. 20-22), loss curves;
+the confusion matrix of the fault's kind."""
 
 from __future__ import annotations
 
@@ -50,8 +51,45 @@ def plot_evaluation(
         ax.semilogy(epochs, loss, label="training")
         ax.semilogy(epochs, val, label="validation")
         ax.legend(fontsize="small")
-    ax.set(title="loss (MSE, scaled target)", xlabel="epoch", ylabel="MSE")
+    with_heads = "val_kind_ce" in history
+    ax.set(
+        title="loss (scaled target" + (", + kind and width terms)" if with_heads else ", MSE)"),
+        xlabel="epoch",
+        ylabel="loss",
+    )
     ax.grid(alpha=0.3)
 
+    save_figure(fig, p)
+    return p
+
+
+def plot_confusion(classification: dict, path: str | Path, title: str | None = None) -> Path:
+    """The confusion matrix of ``evaluate --json``'s ``classification`` entry: counts, each
+    row shaded by its share of the kind shown, the recall per row. Written atomically."""
+    from matplotlib.figure import Figure
+
+    p = Path(path)
+    classes = classification["classes"]
+    counts = np.asarray(classification["confusion_matrix"]["counts"], dtype=float)
+    share = counts / np.maximum(counts.sum(axis=1, keepdims=True), 1.0)
+    fig = Figure(figsize=(5.2, 4.4), layout="constrained")
+    ax = fig.subplots()
+    ax.imshow(share, cmap="Blues", vmin=0.0, vmax=1.0)
+    for i in range(len(classes)):
+        for j in range(len(classes)):
+            ax.text(j, i, f"{int(counts[i, j])}", ha="center", va="center",
+                    color="white" if share[i, j] > 0.5 else "black")  # fmt: skip
+    recall = classification["recall"]
+    ax.set_xticks(range(len(classes)), classes)
+    ax.set_yticks(
+        range(len(classes)),
+        [f"{c}\n{recall[c]:.2%}" if recall.get(c) is not None else c for c in classes],
+    )
+    acc = classification.get("accuracy")
+    ax.set(
+        xlabel="predicted",
+        ylabel="shown by the record (recall)",
+        title=title or (f"fault kind, accuracy {acc:.2%}" if acc is not None else "fault kind"),
+    )
     save_figure(fig, p)
     return p

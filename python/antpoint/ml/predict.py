@@ -71,6 +71,9 @@ class Prediction:
     #: False when the speed was not checked against the model's, or lay outside it (with
     #: --allow-extrapolation): the answer is then not the model's to vouch for.
     speed_in_range: bool | None = None
+    #: The fault's kind (and a spall's width) from the kind heads (:func:`record_fault`), or
+    #: None for a model without them.
+    fault: dict | None = None
 
     @property
     def axis_error(self) -> np.ndarray:
@@ -110,6 +113,7 @@ class Prediction:
             "speed_source": self.speed_source,
             "speed_checked": self.speed_in_range is not None,
             "speed_in_range": self.speed_in_range,
+            **({} if self.fault is None else {"fault": self.fault}),
             "warnings": list(self.warnings),
         }
 
@@ -317,7 +321,7 @@ def predict_record(
     axis_target = "total_arcsec" if "total_arcsec" in model.targets else model.targets[0]
     median = float(np.median(per_window[:, model.targets.index(axis_target)]))
     rows = pointing_rows(median, elevations)
-    return Prediction(
+    prediction = Prediction(
         source,
         float(fs),
         spec.fs,
@@ -334,6 +338,19 @@ def predict_record(
         speed_source if speed_rpm is not None else None,
         speed_in_range,
     )
+    prediction.fault = record_fault(model, inputs)
+    return prediction
+
+
+def record_fault(model: Model, inputs: np.ndarray) -> dict | None:
+    """The record's fault from the kind and width heads (antpoint.ml.kinds.record_fault):
+    ``kind``, its ``probability`` (the mean over the windows), every kind's, and
+    ``defect_width_mm`` for a spall; None for a model without the heads."""
+    from antpoint.ml.kinds import fault_outputs
+    from antpoint.ml.kinds import record_fault as of_windows
+
+    outputs = fault_outputs(model, inputs)
+    return None if outputs is None else of_windows(outputs)
 
 
 def out_of_distribution(

@@ -11,12 +11,15 @@ sections later issues add: calibration, out-of-distribution statistics, more hea
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from antpoint.ml.gru import NumpyGRU
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
+
+if TYPE_CHECKING:
+    from antpoint.ml.kinds import FaultHeads
 
 #: The name of the regression head in the weights (``head.weight``, ``head.bias``).
 REGRESSION_HEAD = "head"
@@ -63,6 +66,13 @@ class Predictor:
     @property
     def history(self) -> dict[str, list[float]]:
         return dict(self.header.get("history", {}))
+
+    @property
+    def fault_heads(self) -> FaultHeads | None:
+        """The kind and width heads (antpoint.ml.kinds), or None for a regression-only model."""
+        from antpoint.ml.kinds import FaultHeads
+
+        return FaultHeads.from_header(self.header.get("network", {}).get("heads", {}))
 
     @property
     def extensions(self) -> dict[str, Any]:

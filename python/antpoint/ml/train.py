@@ -1,10 +1,24 @@
 """Train the GRU regressor on dataset subsets: Adam, MSE, early stopping, seeded.
 
 The paper's settings (NOTES item 19): Adam with learning rate 0.001, MSE on the min-max scaled
-target, up to 40 epochs with early stopping. Early stopping watches a validation part carved
-from the training split (:func:`antpoint.ml.data.carve_validation`); training stops after
-``patience`` epochs without a new best validation loss, and the best-validation weights are
-the ones kept. The test split is not used here at all.
+target, up to 40 epochs with early stopping. Ours differ where measured better (docs/learning.md):
+up to 60 epochs, the learning rate halved after 4 epochs without a better validation loss, 100
+GRU units with a dropout of 0.2 between the layers (the paper: 50, none; ``TrainConfig`` gives
+the paper's back). Early stopping watches a validation part carved from the training split
+(:func:`antpoint.ml.data.carve_validation`); training stops after ``patience`` epochs without a
+new best validation loss, and the best-validation weights are the ones kept. The test split is
+not used here at all.
+
+Where the dataset holds what each record can show (``labels/fault_visibility_db`` and
+``labels/wear_depth_um``, :mod:`antpoint.dataset.visibility`), the network also learns the
+fault's kind and a spall's width (:mod:`antpoint.ml.kinds`) from the same hidden state; the loss
+is then
+
+    MSE(axis error) + kind_weight * CE(kind) + width_weight * MSE(width)
+
+the cross-entropy over the cases whose kind is not ambiguous, the width's MSE (min-max scaled
+over the training spalls) over the cases whose spall shows. Early stopping watches that sum on
+the validation part; each term is kept in the history.
 
 Reproducibility: the weights are initialised from ``torch.manual_seed(seed)`` and the batches
 are shuffled by a generator of their own seeded from ``seed``, so two runs with the same seed on
@@ -26,22 +40,60 @@ from antpoint.errors import ConfigError
 from antpoint.limits import check_number, check_threads
 from antpoint.ml.data import VALIDATION_FRACTION, Dataset, carve_validation
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
-from antpoint.ml.model import GRURegressor, TrainedModel
+from antpoint.ml.kinds import (
+    KIND_HEAD,
+    KINDS,
+    SPALL_KINDS,
+    WIDTH_HEAD,
+    WIDTH_PARAM,
+    FaultHeads,
+    KindRule,
+    has_kind_labels,
+    kind_labels,
+)
+from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
+from antpoint.ml.predictor import REGRESSION_HEAD
+from antpoint.signal.features import DEFAULT_HOP
 
 DEVICES = ("auto", "cpu", "cuda")
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    epochs: int = 40
-    patience: int = 8
+    epochs: int = 60
+    patience: int = 12
     batch_size: int = 32
     learning_rate: float = 1e-3
+    #: Halve (times lr_factor) the learning rate after lr_patience epochs without a better
+    #: validation loss; lr_factor 1 keeps it constant (the paper's setting).
+    lr_factor: float = 0.5
+    lr_patience: int = 4
+    #: GRU units per layer, and the dropout between the two layers (training only). The paper's
+    #: network has 50 units and no dropout; with the kind and width heads on the same hidden
+    #: state, 100 units and a dropout of 0.2 learn the axis error as well as 50 units learn it
+    #: alone, and the kinds better (docs/learning.md).
+    hidden: int = 2 * HIDDEN_UNITS
+    dropout: float = 0.2
+    #: What early stopping (and the learning rate schedule) watch on the validation part: the
+    #: whole loss ("sum") or the axis error's MSE alone ("mse").
+    stop_on: str = "sum"
+    #: The frame RMS as its logarithm (antpoint.ml.inputs.InputSpec.log_rms).
+    log_rms: bool = False
+    #: Frame step in samples of the input sequence (antpoint.ml.inputs; frames of 50 samples).
+    hop: int = DEFAULT_HOP
     seed: int = 0
     input_kind: str = "features"
     validation_fraction: float = VALIDATION_FRACTION
     device: str = "auto"
     threads: int | None = None
+    #: Learn the fault's kind and a spall's width too, where the dataset has the labels.
+    kinds: bool = True
+    kind_weight: float = 0.1
+    width_weight: float = 0.1
+    #: Weigh each kind's cross-entropy by the inverse of its share of the fit cases (measured:
+    #: no better recall of the rarer spall kind on the paper dataset; off).
+    balance_kinds: bool = False
+    rule: KindRule = KindRule()
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -50,12 +102,26 @@ class TrainConfig:
             raise ConfigError(f"--patience: need at least 1, got {self.patience}")
         if self.batch_size < 1:
             raise ConfigError(f"batch size: need at least 1, got {self.batch_size}")
+        if isinstance(self.hidden, bool) or not isinstance(self.hidden, int) or self.hidden < 1:
+            raise ConfigError(f"--hidden: need a positive number of units, got {self.hidden!r}")
+        if self.stop_on not in ("sum", "mse"):
+            raise ConfigError(f"stop_on: expected sum or mse, got {self.stop_on!r}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ConfigError(f"dropout: must lie in [0, 1), got {self.dropout}")
+        if not 0.0 < self.lr_factor <= 1.0:
+            raise ConfigError(f"lr_factor: must lie in (0, 1], got {self.lr_factor}")
+        if self.lr_patience < 1:
+            raise ConfigError(f"lr_patience: need at least 1, got {self.lr_patience}")
         if not self.learning_rate > 0:
             raise ConfigError(f"learning rate: must be positive, got {self.learning_rate}")
         check_threads(self.threads)
         check_number("seed", self.seed)
         if self.device not in DEVICES:
             raise ConfigError(f"--device {self.device!r}: expected one of {', '.join(DEVICES)}")
+        for name in ("kind_weight", "width_weight"):
+            value = getattr(self, name)
+            if not (value >= 0 and value < float("inf")):
+                raise ConfigError(f"{name}: must be zero or positive, got {value}")
 
 
 @dataclass(frozen=True)
@@ -70,6 +136,16 @@ class EpochReport:
     best: bool  # a new best validation loss: these weights are kept
 
 
+@dataclass(frozen=True)
+class BatchReport:
+    """What the batch callback receives after each optimiser step (for a progress bar)."""
+
+    epoch: int  # 1-based
+    epochs: int
+    batch: int  # batches done in this epoch
+    batches: int  # batches per epoch
+
+
 def resolve_device(name: str) -> torch.device:
     """'auto' -> cuda when available, else cpu; 'cuda' without CUDA is a ConfigError."""
     if name not in DEVICES:
@@ -81,24 +157,76 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def _pooled(data: Dataset, part: str, seed: int, fraction: float):
-    """Case windows and labels of every subset's fit, validation or whole-train part, pooled.
+def _pooled(
+    data: Dataset, part: str, seed: int, fraction: float, rule: KindRule | None
+) -> dict[str, np.ndarray]:
+    """Case windows, labels, kinds and spall widths of every subset's fit or validation part,
+    pooled; the validation part is carved per subset, so that each subset is represented.
 
-    The validation part is carved per subset, so that each subset is represented in it.
+    ``kind`` is the index into KINDS (-1: ambiguous, or no kinds learnt), ``width`` the spall's
+    width in mm where its kind is a spall that shows, NaN elsewhere.
     """
-    xs, ys = [], []
+    xs, ys, ks, ws = [], [], [], []
     for sub in data.subsets.values():
         fit, val = carve_validation(sub.train, fraction, seed)
         idx = {"fit": fit, "val": val}[part]
         xs.append(sub.signals[idx])
         ys.append(sub.labels[idx])
-    return np.concatenate(xs), np.concatenate(ys)
+        if rule is None:
+            ks.append(np.full(idx.size, -1, dtype=np.int64))
+            ws.append(np.full(idx.size, np.nan))
+            continue
+        kind = kind_labels(sub.fault_kind, sub.all_labels, rule)[idx]
+        ks.append(kind)
+        spall = np.isin(kind, [KINDS.index(k) for k in SPALL_KINDS])
+        width = sub.params.get(WIDTH_PARAM, np.full(sub.signals.shape[0], np.nan))[idx]
+        ws.append(np.where(spall, width, np.nan))
+    return {
+        "x": np.concatenate(xs),
+        "y": np.concatenate(ys),
+        "kind": np.concatenate(ks),
+        "width": np.concatenate(ws),
+    }
+
+
+def learns_kinds(data: Dataset, config: TrainConfig) -> bool:
+    """Whether the kind and width heads are learnt: asked for, and every subset has the labels."""
+    return config.kinds and all(has_kind_labels(s.all_labels) for s in data.subsets.values())
+
+
+class _Loss:
+    """The training loss of :mod:`antpoint.ml.train` and its terms, on one batch."""
+
+    def __init__(self, config: TrainConfig, class_weights: torch.Tensor | None = None):
+        self.config = config
+        self.mse = torch.nn.MSELoss()
+        self.ce = torch.nn.CrossEntropyLoss(weight=class_weights)
+
+    def __call__(
+        self, out: dict[str, torch.Tensor], y: torch.Tensor, kind: torch.Tensor, width: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        mse = self.mse(out[REGRESSION_HEAD], y)
+        total, terms = mse, {"mse": float(mse.detach())}
+        if KIND_HEAD in out:
+            known = kind >= 0
+            ce = self.ce(out[KIND_HEAD][known], kind[known]) if bool(known.any()) else None
+            if ce is not None:
+                total = total + self.config.kind_weight * ce
+                terms["kind_ce"] = float(ce.detach())
+        if WIDTH_HEAD in out:
+            shown = torch.isfinite(width)
+            if bool(shown.any()):
+                w = self.mse(out[WIDTH_HEAD][shown, 0], width[shown])
+                total = total + self.config.width_weight * w
+                terms["width_mse"] = float(w.detach())
+        return total, terms
 
 
 def train(
     data: Dataset,
     config: TrainConfig = TrainConfig(),
     on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
 ) -> TrainedModel:
     """Train one model on all subsets in ``data`` (pooled); return it with its history.
 
@@ -107,35 +235,81 @@ def train(
     data : Dataset
         From :func:`antpoint.ml.data.load_dataset`, with the channels and targets to learn.
     config : TrainConfig
-        Epochs, patience, seed, device, input kind ("features" or "raw").
+        Epochs, patience, seed, device, input kind ("features" or "raw"), the kind heads.
     on_epoch : callable, optional
         Called with an :class:`EpochReport` after each epoch.
+    on_batch : callable, optional
+        Called with a :class:`BatchReport` after each optimiser step.
     """
     config.check()
     if config.threads is not None:
         torch.set_num_threads(config.threads)
     device = resolve_device(config.device)
     spec = InputSpec(
-        kind=config.input_kind, fs=data.fs, window_samples=data.n_samples, channels=data.channels
+        kind=config.input_kind,
+        fs=data.fs,
+        window_samples=data.n_samples,
+        channels=data.channels,
+        hop=config.hop,
+        log_rms=config.log_rms and config.input_kind == "features",
     )
+    rule = config.rule if learns_kinds(data, config) else None
 
-    fit_x, fit_y = _pooled(data, "fit", config.seed, config.validation_fraction)
-    val_x, val_y = _pooled(data, "val", config.seed, config.validation_fraction)
-    fit_in = build_inputs(fit_x, spec)
-    norm = Normalisation.fit(fit_in, fit_x, fit_y)
+    fit = _pooled(data, "fit", config.seed, config.validation_fraction, rule)
+    val = _pooled(data, "val", config.seed, config.validation_fraction, rule)
+    fit_in = build_inputs(fit["x"], spec)
+    norm = Normalisation.fit(fit_in, fit["x"], fit["y"])
+    heads = None
+    if rule is not None:
+        widths = fit["width"][np.isfinite(fit["width"])]
+        spread = widths.size and widths.max() > widths.min()
+        heads = FaultHeads(
+            KINDS,
+            rule,
+            float(widths.min()) if spread else None,
+            float(widths.max()) if spread else None,
+        )
+
+    def scaled_width(w: np.ndarray) -> np.ndarray:
+        if heads is None or not heads.has_width:
+            return np.full(w.shape, np.nan, dtype=np.float32)
+        return heads.scale_width(w)
+
     tensors = {
         "fit_x": torch.from_numpy(norm.standardise(fit_in)),
-        "fit_y": torch.from_numpy(norm.scale_targets(fit_y)),
-        "val_x": torch.from_numpy(norm.standardise(build_inputs(val_x, spec))).to(device),
-        "val_y": torch.from_numpy(norm.scale_targets(val_y)).to(device),
+        "fit_y": torch.from_numpy(norm.scale_targets(fit["y"])),
+        "fit_k": torch.from_numpy(fit["kind"]),
+        "fit_w": torch.from_numpy(scaled_width(fit["width"])),
+        "val_x": torch.from_numpy(norm.standardise(build_inputs(val["x"], spec))).to(device),
+        "val_y": torch.from_numpy(norm.scale_targets(val["y"])).to(device),
+        "val_k": torch.from_numpy(val["kind"]).to(device),
+        "val_w": torch.from_numpy(scaled_width(val["width"])).to(device),
     }
 
     torch.manual_seed(config.seed)
-    net = GRURegressor(spec.n_inputs, len(data.targets)).to(device)
+    net = GRURegressor(
+        spec.n_inputs,
+        len(data.targets),
+        hidden=config.hidden,
+        dropout=config.dropout,
+        n_kinds=len(KINDS) if heads is not None else 0,
+        width=heads is not None and heads.has_width,
+    ).to(device)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
-    loss_fn = torch.nn.MSELoss()
+    scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
+        optimiser, factor=config.lr_factor, patience=config.lr_patience - 1
+    )
+    weights = None
+    if heads is not None and config.balance_kinds:
+        counts = np.bincount(fit["kind"][fit["kind"] >= 0], minlength=len(KINDS)).astype(float)
+        share = counts / max(counts.sum(), 1.0)
+        # A kind without fit cases gets weight 1: it never appears as a target anyway.
+        w = np.where(counts > 0, 1.0 / (len(KINDS) * np.maximum(share, 1e-12)), 1.0)
+        weights = torch.tensor(w, dtype=torch.float32, device=device)
+    loss_fn = _Loss(config, weights)
     shuffler = torch.Generator().manual_seed(config.seed)
     n_fit = tensors["fit_x"].shape[0]
+    batches = -(-n_fit // config.batch_size)
 
     history: dict[str, list[float]] = {"loss": [], "val_loss": [], "seconds": []}
     best_val, best_epoch, best_state, stale = float("inf"), 0, None, 0
@@ -144,18 +318,31 @@ def train(
         net.train()
         order = torch.randperm(n_fit, generator=shuffler)
         total = 0.0
-        for i in range(0, n_fit, config.batch_size):
+        for b, i in enumerate(range(0, n_fit, config.batch_size), start=1):
             idx = order[i : i + config.batch_size]
-            xb = tensors["fit_x"][idx].to(device)
-            yb = tensors["fit_y"][idx].to(device)
             optimiser.zero_grad()
-            loss = loss_fn(net(xb), yb)
+            loss, _ = loss_fn(
+                net.forward_heads(tensors["fit_x"][idx].to(device)),
+                tensors["fit_y"][idx].to(device),
+                tensors["fit_k"][idx].to(device),
+                tensors["fit_w"][idx].to(device),
+            )
             loss.backward()
             optimiser.step()
             total += loss.item() * idx.numel()
+            if on_batch is not None:
+                on_batch(BatchReport(epoch, config.epochs, b, batches))
         net.eval()
         with torch.no_grad():
-            val_loss = float(loss_fn(net(tensors["val_x"]), tensors["val_y"]))
+            val_total, terms = loss_fn(
+                net.forward_heads(tensors["val_x"]),
+                tensors["val_y"],
+                tensors["val_k"],
+                tensors["val_w"],
+            )
+        val_loss = float(val_total) if config.stop_on == "sum" else terms["mse"]
+        if config.lr_factor < 1.0:
+            scheduler.step(val_loss)
         seconds = time.perf_counter() - start
         is_best = val_loss < best_val
         if is_best:
@@ -166,6 +353,9 @@ def train(
         history["loss"].append(total / n_fit)
         history["val_loss"].append(val_loss)
         history["seconds"].append(seconds)
+        history.setdefault("learning_rate", []).append(float(optimiser.param_groups[0]["lr"]))
+        for name, value in terms.items():
+            history.setdefault(f"val_{name}", []).append(value)
         if on_epoch is not None:
             on_epoch(EpochReport(epoch, config.epochs, total / n_fit, val_loss, seconds, is_best))
         if stale >= config.patience:
@@ -184,18 +374,27 @@ def train(
             "patience": config.patience,
             "batch_size": config.batch_size,
             "learning_rate": config.learning_rate,
+            "lr_factor": config.lr_factor,
+            "lr_patience": config.lr_patience,
+            "hidden": config.hidden,
+            "dropout": config.dropout,
             "optimizer": "adam",
-            "loss": "mse",
+            "loss": "mse" if heads is None else "mse + kind_weight ce + width_weight mse",
+            "kind_weight": config.kind_weight if heads is not None else None,
+            "kind_class_weights": None if weights is None else weights.cpu().tolist(),
+            "width_weight": config.width_weight if heads is not None and heads.has_width else None,
             "seed": config.seed,
             "validation_fraction": config.validation_fraction,
             "n_fit": int(n_fit),
-            "n_validation": int(val_y.shape[0]),
+            "n_validation": int(val["y"].shape[0]),
             "device": str(device),
         },
         "dataset": {"path": data.path, **data.attrs},
         "machine": data.machine,
     }
-    return TrainedModel(net, spec, norm, tuple(data.targets), tuple(data.subsets), history, meta)
+    return TrainedModel(
+        net, spec, norm, tuple(data.targets), tuple(data.subsets), history, meta, heads
+    )
 
 
 def subsets_argument(subset: str) -> str | Sequence[str]:
