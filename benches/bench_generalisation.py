@@ -1,0 +1,315 @@
+"""Generalisation benchmark: train on a spec, evaluate on datasets whose conditions shift.
+
+For each training spec (default ``paper-robust`` and ``paper`` for comparison) the benchmark
+builds its dataset at ``--scale``, trains one GRU on all its subsets (kind and width heads
+included), fits the gradient-boosting baseline on the same training cases, and scores both on
+datasets built like ``paper`` but shifted, each with its own seed (``--shift-scale`` of the
+paper's case counts; every case of a shifted dataset is scored, none was trained on):
+
+* ``paper, another seed``: no shift (the reference);
+* SNR 30, 10 and 0 dB instead of 20; an absolute accelerometer floor of 50 ug on top of 20 dB;
+* shaft speed -30, -20, -10, +10, +20, +30 % of the preset's 300 r/min;
+* outer race spalls in the upper half (0-180 deg), outside every training range (S2 only);
+* the right bearing's channels read as the left's (the fault stays in the left bearing).
+
+It prints, per training spec and shift, whether the shift lies inside the spec's training
+ranges, R^2 and RMSE per subset for the GRU and the baseline, and the kind accuracy (cases
+whose kind is clear). Datasets and models are kept in ``--workdir`` and reused when there.
+
+Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scale 0.1]
+     [--shift-scale S] [--epochs 60] [--threads 1] [--build-threads 2] [--workdir bench_gen]
+     [--shifts a,b]
+     [--json out.json] [--markdown out.md]
+
+The full-size run (``--scale 1``) builds 34,000 + 32,000 training cases and 13 shifted datasets;
+docs/learning.md gives its figures and at which scale each was measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
+from antpoint.dataset.spec import DatasetSpec
+from antpoint.ml.data import Dataset, load_dataset
+from antpoint.ml.evaluate import _flat, fit_baseline, r2, rmse
+from antpoint.ml.inputs import build_inputs
+from antpoint.ml.kinds import KIND_HEAD, has_kind_labels, kind_labels, softmax
+
+PRESET_RPM = 300.0
+FLOOR_G = 5e-5
+SHIFT_SEED = 20250000
+RIGHT = ("right_outer_x", "right_outer_y", "right_pedestal_y")
+
+
+@dataclass(frozen=True)
+class Shift:
+    key: str
+    text: str
+    make: Callable[[DatasetSpec], DatasetSpec]
+    #: Whether a training spec covers the shift.
+    inside: Callable[[DatasetSpec], bool]
+
+
+def _range(spec: DatasetSpec, key: str, default: float | None) -> tuple[float, float] | None:
+    if key in spec.random:
+        return spec.random[key]
+    value = getattr(spec, key, None) if key.startswith("noise") else default
+    return None if value is None else (value, value)
+
+
+def _covers(spec: DatasetSpec, key: str, value: float, default: float | None = None) -> bool:
+    r = _range(spec, key, default)
+    if r is None:
+        return value == 0.0
+    return r[0] - 1e-9 <= value <= r[1] + 1e-9
+
+
+def _speed(rpm: float) -> Callable[[DatasetSpec], DatasetSpec]:
+    def make(s: DatasetSpec) -> DatasetSpec:
+        return dataclasses.replace(s, random={**s.random, "operation.speed_rpm": (rpm, rpm)})
+
+    return make
+
+
+def _snr(db: float) -> Callable[[DatasetSpec], DatasetSpec]:
+    return lambda s: dataclasses.replace(s, noise_snr_db=db)
+
+
+def _upper_half(s: DatasetSpec) -> DatasetSpec:
+    s2 = s.subset("S2")
+    ranges = {**s2.ranges, "defect_angle_deg": (0.0, 180.0)}
+    return dataclasses.replace(s, subsets=(dataclasses.replace(s2, ranges=ranges),))
+
+
+def shifts() -> list[Shift]:
+    out = [
+        Shift("seed", "paper, another seed", lambda s: s, lambda t: _inside_paper(t)),
+        *(
+            Shift(
+                f"snr{db:g}",
+                f"SNR {db:g} dB",
+                _snr(db),
+                lambda t, db=db: _covers(t, "noise_snr_db", db) and _covers(t, "noise_floor_g", 0),
+            )
+            for db in (30.0, 10.0, 0.0)
+        ),
+        Shift(
+            "floor",
+            f"SNR 20 dB + floor {FLOOR_G * 1e6:g} ug",
+            lambda s: dataclasses.replace(s, noise_floor_g=FLOOR_G),
+            lambda t: _covers(t, "noise_snr_db", 20.0) and _covers(t, "noise_floor_g", FLOOR_G),
+        ),
+    ]
+    for pct in (-30, -20, -10, 10, 20, 30):
+        rpm = PRESET_RPM * (1 + pct / 100)
+        out.append(
+            Shift(
+                f"speed{pct:+d}",
+                f"speed {pct:+d} % ({rpm:g} r/min)",
+                _speed(rpm),
+                lambda t, rpm=rpm: (
+                    _covers(t, "operation.speed_rpm", rpm, PRESET_RPM) and _inside_paper(t)
+                ),
+            )
+        )
+    out += [
+        Shift("upper", "outer spall at 0-180 deg (S2)", _upper_half, lambda t: False),
+        Shift(
+            "right",
+            "the right bearing's channels",
+            lambda s: dataclasses.replace(s, channels=RIGHT),
+            lambda t: False,
+        ),
+    ]
+    return out
+
+
+def _inside_paper(t: DatasetSpec) -> bool:
+    """The paper spec's own conditions (20 dB, no floor, 300 r/min) lie in t's ranges."""
+    return (
+        _covers(t, "noise_snr_db", 20.0)
+        and _covers(t, "noise_floor_g", 0.0)
+        and _covers(t, "operation.speed_rpm", PRESET_RPM, PRESET_RPM)
+    )
+
+
+def _build(spec: DatasetSpec, path: Path, threads: int) -> Path:
+    if path.exists():
+        return path
+    t0 = time.perf_counter()
+    build_dataset(spec, path, threads=threads)
+    print(f"  built {path.name}: {spec.total_cases} cases in {time.perf_counter() - t0:.0f} s")
+    return path
+
+
+def _scores(y: np.ndarray, gru: np.ndarray, base: np.ndarray) -> dict:
+    return {
+        "n": int(y.size),
+        "gru": {"r2": r2(y, gru), "rmse_arcsec": rmse(y, gru)},
+        "baseline": {"r2": r2(y, base), "rmse_arcsec": rmse(y, base)},
+    }
+
+
+def score(model, baseline, data: Dataset, everything: bool) -> dict:
+    """R^2 and RMSE per subset (every ok case, or the test split), and the kind accuracy."""
+    out: dict = {"subsets": {}}
+    true_k, pred_k = [], []
+    heads = getattr(model, "fault_heads", None)
+    for name, sub in data.subsets.items():
+        idx = np.sort(np.concatenate([sub.train, sub.test])) if everything else sub.test
+        x = sub.signals[idx]
+        y = sub.labels[idx, 0]
+        gru = model.predict_windows(x)[:, 0]
+        base = baseline.predict(_flat(model, x))
+        out["subsets"][name] = _scores(y, gru, base)
+        if heads is not None and has_kind_labels(sub.all_labels):
+            k = kind_labels(sub.fault_kind, sub.all_labels, heads.rule)[idx]
+            p = np.argmax(softmax(model.heads(build_inputs(x, model.spec))[KIND_HEAD]), axis=1)
+            true_k.append(k)
+            pred_k.append(p)
+    if true_k:
+        t, p = np.concatenate(true_k), np.concatenate(pred_k)
+        m = t >= 0
+        out["kind_accuracy"] = float(np.mean(t[m] == p[m])) if m.any() else None
+        out["kind_n"] = int(m.sum())
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--train", default="paper-robust,paper")
+    ap.add_argument("--scale", type=float, default=0.1)
+    ap.add_argument("--shift-scale", type=float, default=None)
+    ap.add_argument("--epochs", type=int, default=60)
+    ap.add_argument("--patience", type=int, default=12)
+    ap.add_argument(
+        "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
+    )
+    ap.add_argument("--build-threads", type=int, default=2, help="the core's threads")
+    ap.add_argument("--workdir", default="bench_gen")
+    ap.add_argument("--shifts", default=None, help="comma list of shift keys (default: all)")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--markdown", default=None)
+    args = ap.parse_args()
+    shift_scale = args.scale if args.shift_scale is None else args.shift_scale
+
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    from antpoint.ml.checkpoint import load_model, save_model
+    from antpoint.ml.train import TrainConfig, train
+
+    torch.set_num_threads(args.threads)
+    work = Path(args.workdir)
+    work.mkdir(parents=True, exist_ok=True)
+    chosen = shifts()
+    if args.shifts:
+        wanted = args.shifts.split(",")
+        chosen = [s for s in chosen if s.key in wanted]
+    paper = load_spec("paper")
+    results: dict = {"scale": args.scale, "shift_scale": shift_scale, "train": {}}
+    t_all = time.perf_counter()
+
+    shifted: dict[str, Path] = {}
+    for k, sh in enumerate(chosen):
+        spec = with_seed(scaled(sh.make(paper), shift_scale), SHIFT_SEED + k)
+        path = work / f"shift_{sh.key}_s{shift_scale:g}.h5"
+        shifted[sh.key] = _build(spec, path, args.build_threads)
+
+    for name in args.train.split(","):
+        spec = scaled(load_spec(name), args.scale)
+        data_path = _build(spec, work / f"train_{name}_s{args.scale:g}.h5", args.build_threads)
+        model_path = work / f"model_{name}_s{args.scale:g}_e{args.epochs}.pt"
+        data = load_dataset(data_path)
+        if model_path.exists():
+            model = load_model(model_path)
+            seconds = float(sum(model.history.get("seconds", [])))
+        else:
+            t0 = time.perf_counter()
+            config = TrainConfig(
+                epochs=args.epochs, patience=args.patience, threads=args.threads, device="cpu"
+            )
+            model = train(data, config)
+            seconds = time.perf_counter() - t0
+            save_model(model, model_path)
+            model = load_model(model_path)  # scored as a user would: the numpy checkpoint
+        print(f"{name}: trained in {seconds:.0f} s ({len(model.history['loss'])} epochs)")
+        with threadpool_limits(limits=args.threads):
+            x_tr = np.concatenate([_flat(model, s.signals[s.train]) for s in data.subsets.values()])
+            y_tr = np.concatenate([s.labels[s.train, 0] for s in data.subsets.values()])
+            baseline = fit_baseline(x_tr, y_tr[:, None])[0]
+            entry: dict = {"train_seconds": seconds, "shifts": {}}
+            entry["shifts"]["own"] = {
+                "text": f"{name}: its own test split",
+                "inside": True,
+                **score(model, baseline, data, everything=False),
+            }
+            for sh in chosen:
+                d = load_dataset(shifted[sh.key])
+                d.channels = model.spec.channels  # the right bearing's, read as the model's
+                d.subsets = {k: v for k, v in d.subsets.items() if k in model.subsets}
+                entry["shifts"][sh.key] = {
+                    "text": sh.text,
+                    "inside": sh.inside(spec),
+                    **score(model, baseline, d, everything=True),
+                }
+        results["train"][name] = entry
+        print(table(name, entry))
+    results["seconds"] = time.perf_counter() - t_all
+    if args.json:
+        Path(args.json).write_text(json.dumps(_finite(results), indent=1))
+    if args.markdown:
+        Path(args.markdown).write_text(
+            "\n\n".join(table(n, e) for n, e in results["train"].items()) + "\n"
+        )
+
+
+def _finite(x):
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def table(name: str, entry: dict) -> str:
+    """A markdown table: R^2 (RMSE in arcsec) of the GRU and the baseline per subset."""
+    subsets = sorted({s for sh in entry["shifts"].values() for s in sh["subsets"]})
+    head = ["shift", "inside"]
+    for s in subsets:
+        head += [f"{s} GRU R² (RMSE)", f"{s} baseline R² (RMSE)"]
+    head.append("kind accuracy")
+    lines = [
+        f"trained on `{name}`:",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
+    for sh in entry["shifts"].values():
+        row = [sh["text"], "yes" if sh["inside"] else "no"]
+        for s in subsets:
+            e = sh["subsets"].get(s)
+            for who in ("gru", "baseline"):
+                row.append(
+                    "-" if e is None else f"{e[who]['r2']:.3f} ({e[who]['rmse_arcsec']:.3f})"
+                )
+        acc = sh.get("kind_accuracy")
+        row.append("-" if acc is None else f"{acc:.3f}")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
