@@ -19,6 +19,8 @@ import numpy as np
 from antpoint.build_identity import build_identity
 from antpoint.dataset.sampling import case_parameters, noise_rng
 from antpoint.dataset.spec import RANDOM_PARAMS, DatasetSpec, SubsetSpec
+from antpoint.dataset.visibility import LABELS as VISIBILITY_LABELS
+from antpoint.dataset.visibility import visibility_labels
 from antpoint.physics.axis import axis_error
 from antpoint.physics.config import rederive, with_updates
 from antpoint.physics.simulate import DOF_NAMES, add_noise, native_case, simulate_batch
@@ -26,7 +28,10 @@ from antpoint.physics.simulate import DOF_NAMES, add_noise, native_case, simulat
 if TYPE_CHECKING:
     from antpoint.native_types import NativeCase
 
-LABELS = ("tilt_arcsec", "wobble_arcsec", "total_arcsec")
+AXIS_LABELS = ("tilt_arcsec", "wobble_arcsec", "total_arcsec")
+#: Every label of a case: its axis error, and how much of its fault the record can show
+#: (:mod:`antpoint.dataset.visibility`).
+LABELS = (*AXIS_LABELS, *VISIBILITY_LABELS)
 
 STATUS_OK, STATUS_DROPPED, STATUS_PENDING = 0, 1, -1
 
@@ -142,6 +147,8 @@ class IntegratedChunk:
     status: np.ndarray
     step: np.ndarray
     retried: np.ndarray
+    #: The fault's visibility labels (antpoint.dataset.visibility).
+    visibility: dict[str, np.ndarray]
 
 
 def prepare_chunk(spec: DatasetSpec, subset_name: str, start: int, stop: int) -> PreparedChunk:
@@ -167,18 +174,29 @@ def integrate_chunk(
     failed = np.flatnonzero(status != STATUS_OK)
     retried = np.zeros(len(cases), dtype=bool)
     retried[failed] = True
+    ran = list(cases)  # the cases as they last ran (a retried one with its halved step)
     if len(failed):
         halved = [copy.deepcopy(cases[i]) for i in failed]
-        for case in halved:
+        for i, case in zip(failed, halved):
             case["integration"]["step"] *= 0.5
             case["integration"]["settle_step"] = 0.5 * case["integration"].get("settle_step", 0.0)
+            ran[i] = case
         rerun = simulate_batch(
             [], native_cases=halved, threads=threads, chunk=len(halved), cancel=cancel
         )
         disp[failed], acc[failed] = rerun.displacement, rerun.acceleration
         status[failed], step[failed] = rerun.status, rerun.step
     prepared.timings["integration"] = time.perf_counter() - t0
-    return IntegratedChunk(prepared, disp, acc, status, step, retried)
+
+    # The spall-free twins are core work too: they run here, on the integration threads, not
+    # in the finishing stage that overlaps the next chunk's integration.
+    t0 = time.perf_counter()
+    columns = [DOF_NAMES.index(c) for c in prepared.spec.channels]
+    visibility = visibility_labels(
+        ran, acc[:, :, columns], columns, status == STATUS_OK, threads, cancel
+    )
+    prepared.timings["visibility"] = time.perf_counter() - t0
+    return IntegratedChunk(prepared, disp, acc, status, step, retried, visibility)
 
 
 def finish_chunk(run: IntegratedChunk) -> ChunkResult:
@@ -193,7 +211,7 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
     support = p.base["structure"]["support_distance"]
     labels = {name: np.full(n, np.nan) for name in LABELS}
     if ok.any():  # a dropped case's NaN orbit has no axis error
-        for name, values in zip(LABELS, axis_error(disp[ok], support)):
+        for name, values in zip(AXIS_LABELS, axis_error(disp[ok], support)):
             labels[name][ok] = values
     timings["axis_error"] = time.perf_counter() - t0
 
@@ -210,6 +228,8 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
             clean = add_noise(clean, snr, noise_rng(spec, subset, p.start + int(j)), floor)
         signals[j] = clean
     timings["noise"] = time.perf_counter() - t0
+
+    labels.update(run.visibility)
 
     return ChunkResult(
         subset=subset.name,

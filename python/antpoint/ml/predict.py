@@ -29,6 +29,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -46,7 +47,7 @@ from antpoint.ml.ood import (
     spectral_check,
     spectral_minimum_s,
 )
-from antpoint.ml.predictor import Model
+from antpoint.ml.predictor import REGRESSION_HEAD, Model
 from antpoint.physics.pointing import (
     delta_a_exact_arcsec,
     delta_a_first_order_arcsec,
@@ -54,6 +55,9 @@ from antpoint.physics.pointing import (
 )
 from antpoint.signal.features import extract_features
 from antpoint.signal.units import MODEL_UNIT, UNIT_FACTORS, to_model_units
+
+if TYPE_CHECKING:
+    from antpoint.ml.kinds import FaultOutputs
 
 DEFAULT_ELEVATIONS_DEG = (10.0, 30.0, 60.0)
 #: The box check of checkpoints without a detector: the old record rule (5 % of the windows).
@@ -95,6 +99,9 @@ class Prediction:
     interval: tuple[float, float] | None = None
     calibration: dict | None = None
     window_false_alarm: float | None = None
+    #: The fault's kind (and a spall's width) from the kind heads (:func:`record_fault`), or
+    #: None for a model without them.
+    fault: dict | None = None
 
     @property
     def axis_error(self) -> np.ndarray:
@@ -181,6 +188,7 @@ class Prediction:
             "speed_source": self.speed_source,
             "speed_checked": self.speed_in_range is not None,
             "speed_in_range": self.speed_in_range,
+            **({} if self.fault is None else {"fault": self.fault}),
             "warnings": list(self.warnings),
         }
 
@@ -392,7 +400,7 @@ def predict_record(
             f"nothing above {fs / 2:g} Hz, where the model was trained with content"
         )
     cal = Calibration.from_model(model)
-    per_window, verdict, quantiles = _predict_blocks(model, y, window, hop, source, x, cal)
+    per_window, verdict, quantiles, faults = _predict_blocks(model, y, window, hop, source, x, cal)
     clip = non_negative_targets(model)
     per_window = np.where(clip, np.maximum(per_window, 0.0), per_window)
 
@@ -470,6 +478,10 @@ def predict_record(
             + "; ".join(reasons)
             + "): the prediction is an extrapolation"
         )
+    if faults is not None:
+        from antpoint.ml.kinds import record_fault
+
+        result.fault = record_fault(faults)
     return result
 
 
@@ -481,9 +493,10 @@ def _predict_blocks(
     source: str,
     x: np.ndarray,
     cal: Calibration | None,
-) -> tuple[np.ndarray, WindowVerdict, np.ndarray | None]:
+) -> tuple[np.ndarray, WindowVerdict, np.ndarray | None, FaultOutputs | None]:
     """Predict and check the windows of ``y`` in blocks of BLOCK_WINDOWS; with their
-    localized interval half-widths where the calibration has them."""
+    localized interval half-widths where the calibration has them, and their fault's kind
+    and width where the model has those heads."""
     from threadpoolctl import threadpool_limits
 
     # The matrices are small: one BLAS thread. Several spin against each other and against
@@ -501,9 +514,11 @@ def _predict_blocks_1(
     source: str,
     x: np.ndarray,
     cal: Calibration | None,
-) -> tuple[np.ndarray, WindowVerdict, np.ndarray | None]:
+) -> tuple[np.ndarray, WindowVerdict, np.ndarray | None, FaultOutputs | None]:
+    from antpoint.ml.kinds import concatenate_outputs, fault_outputs
+
     count = n_windows(y.shape[0], window, hop)
-    preds, verdicts, quantiles = [], [], []
+    preds, verdicts, quantiles, faults = [], [], [], []
     for start in range(0, count, BLOCK_WINDOWS):
         stop = min(count, start + BLOCK_WINDOWS)
         windows = cut_windows(y, window, hop, start, stop)
@@ -514,7 +529,12 @@ def _predict_blocks_1(
                 f"{source}: values up to {np.abs(x).max():.3g} are too large for the features "
                 "(they overflow); is the record in m/s^2?"
             )
-        out = model.predict_inputs(inputs)
+        if model.fault_heads is None:
+            out = model.predict_inputs(inputs)
+        else:  # the network once for every head
+            raw = model.heads(inputs)
+            out = model.norm.unscale_targets(raw[REGRESSION_HEAD])
+            faults.append(fault_outputs(model, inputs, raw))
         if not np.isfinite(out).all():
             raise InputFileError(f"{source}: the model's prediction is not a finite number")
         preds.append(out)
@@ -527,6 +547,7 @@ def _predict_blocks_1(
         np.concatenate(preds),
         _merge(verdicts),
         np.concatenate(quantiles) if quantiles else None,
+        concatenate_outputs(faults) if faults else None,
     )
 
 
