@@ -219,3 +219,22 @@ def test_noise_at_the_training_level_is_flagged_by_its_features(trained_model):
     assert any("unlike every training window" in w for w in p.warnings)
     d = p.as_dict()
     assert not d["in_distribution"] and d["out_of_distribution_reasons"]
+
+
+@pytest.mark.parametrize("log_rms", [False, True])
+def test_a_records_windows_get_the_inputs_build_inputs_gives_them(log_rms):
+    """predict computes each frame of a record once (half-overlapping windows share half their
+    frames): the inputs are those of build_inputs on the cut windows, whatever the input
+    options of the model."""
+    from antpoint.ml.inputs import InputSpec, build_inputs
+    from antpoint.ml.predict import n_windows, window_inputs
+
+    spec = InputSpec(
+        kind="features", fs=FS, window_samples=N_SAMPLES, channels=("a", "b"), log_rms=log_rms
+    )
+    y = np.random.default_rng(3).normal(size=(5 * N_SAMPLES, 2))
+    hop = N_SAMPLES // 2
+    count = n_windows(y.shape[0], N_SAMPLES, hop)
+    windows = cut_windows(y, N_SAMPLES, hop, 0, count)
+    fast = window_inputs(spec, y, windows, hop, 0, count)
+    np.testing.assert_array_equal(fast, build_inputs(windows, spec))

@@ -108,3 +108,10 @@ def test_by_default_the_model_learns_from_every_channel_of_the_dataset(synthetic
     from ml_fixtures import CHANNELS
 
     assert load_dataset(synthetic_dataset, "S1").channels == CHANNELS
+
+
+def test_the_papers_constant_learning_rate_stays_constant(synthetic_dataset):
+    """lr_factor 1 (the paper's training) keeps the rate whatever the validation loss does."""
+    data = load_dataset(synthetic_dataset, "S2")
+    constant = train(data, TrainConfig(epochs=6, patience=6, lr_factor=1.0, lr_patience=1))
+    assert constant.history["learning_rate"] == [1e-3] * len(constant.history["loss"])

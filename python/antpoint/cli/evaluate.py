@@ -65,8 +65,11 @@ def evaluate_command(
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --plot.")] = False,
 ) -> None:
-    """RMSE and R^2 per subset on the held-out test split, for the GRU and a baseline, and the
-    coverage of the calibrated 90 % interval (coverage_90)."""
+    """RMSE, R^2, interval coverage and fault-kind accuracy on the held-out test split.
+
+    Per subset, for the GRU and a gradient-boosting baseline; the coverage of the calibrated
+    90 % interval (coverage_90); the kind and width heads' accuracy and confusion matrix
+    (classification) where the model has them."""
     check_outputs(
         [("--plot", plot, IMAGE)], [("--model", model_path), ("--dataset", dataset)], force=force
     )

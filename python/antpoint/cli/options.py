@@ -79,6 +79,13 @@ class InputKind(StrEnum):
     raw = "raw"
 
 
+class StopOn(StrEnum):
+    """The validation loss early stopping watches: the whole loss, or the axis error's MSE."""
+
+    sum = "sum"
+    mse = "mse"
+
+
 # A range may not expand to more elevations than this (a typo like 0:85:0.0001 is not a plot).
 _MAX_ELEVATIONS = 10_000
 

@@ -30,6 +30,7 @@ from antpoint.cli.options import (
     CHECKPOINT,
     Device,
     InputKind,
+    StopOn,
     check_number,
     check_outputs,
     check_threads,
@@ -43,6 +44,8 @@ Examples:
   antpoint train --dataset paper.h5 --subset S1 --out s1.pt
 
   antpoint train --dataset paper.h5 --subset all --out model.pt --epochs 40 --threads 2
+
+  antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse
 """
 
 
@@ -121,6 +124,22 @@ def train_command(
     width_weight: Annotated[
         float, typer.Option("--width-weight", help="Weight of the width's MSE in the loss.")
     ] = 0.1,
+    log_rms: Annotated[
+        bool,
+        typer.Option(
+            "--log-rms/--linear-rms",
+            help="Read each frame's RMS as its logarithm: a level that spans decades (drawn "
+            "noise, speed and unbalance, as in paper-robust) becomes a shift (docs/learning.md).",
+        ),
+    ] = False,
+    stop_on: Annotated[
+        StopOn,
+        typer.Option(
+            "--stop-on",
+            help="Early stopping watches the whole validation loss (sum) or the axis error's "
+            "MSE alone (mse: the kind head may overfit first without stopping the regression).",
+        ),
+    ] = StopOn.sum,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print the training summary as one JSON object.")
     ] = False,
@@ -168,6 +187,8 @@ def train_command(
         kinds=kinds,
         kind_weight=kind_weight,
         width_weight=width_weight,
+        log_rms=log_rms,
+        stop_on=stop_on.value,
     )
     config.check()
     resolve_device(device.value)  # --device cuda without CUDA fails before the dataset is read

@@ -101,15 +101,22 @@ def build_inputs(signals: np.ndarray, spec: InputSpec) -> np.ndarray:
         )
     per_channel = np.moveaxis(x, 2, 1)  # (n, channels, samples)
     if spec.kind == "features":
-        steps = extract_features(per_channel, spec.fs, spec.frame_length, spec.hop)
-        if spec.log_rms:
-            rms = steps[..., _RMS]
-            steps[..., _RMS] = np.log10(np.maximum(rms, LOG_RMS_FLOOR))
+        steps = frame_inputs(
+            extract_features(per_channel, spec.fs, spec.frame_length, spec.hop), spec
+        )
     else:
         steps = frame_signals(per_channel, spec.frame_length, spec.hop)
     # (n, channels, frames, k) -> (n, frames, channels * k): channel-major within a step.
     steps = np.moveaxis(steps, 1, 2)
     return steps.reshape(steps.shape[0], steps.shape[1], -1).astype(np.float32)
+
+
+def frame_inputs(features: np.ndarray, spec: InputSpec) -> np.ndarray:
+    """The network's per-frame inputs from the ten features of each frame (..., 10): the
+    features themselves, with the RMS as its logarithm where ``spec.log_rms``."""
+    if spec.log_rms:
+        features[..., _RMS] = np.log10(np.maximum(features[..., _RMS], LOG_RMS_FLOOR))
+    return features
 
 
 def window_rms(signals: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ import numpy as np
 from antpoint.errors import ConfigError, InputFileError
 from antpoint.limits import MAX_UPSAMPLING, RECORD_FS_MAX_HZ, RECORD_FS_MIN_HZ
 from antpoint.ml.calibration import Calibration, axis_target, non_negative_targets
-from antpoint.ml.inputs import InputSpec, build_inputs
+from antpoint.ml.inputs import InputSpec, build_inputs, frame_inputs
 from antpoint.ml.ood import (
     SpectralVerdict,
     WindowVerdict,
@@ -563,7 +563,7 @@ def window_inputs(
     step = hop // spec.hop
     first, last = start * hop, (stop - 1) * hop + spec.window_samples
     segment = np.ascontiguousarray(y[first:last].T)  # (channels, samples)
-    frames = extract_features(segment, spec.fs, spec.frame_length, spec.hop)
+    frames = frame_inputs(extract_features(segment, spec.fs, spec.frame_length, spec.hop), spec)
     index = np.arange(stop - start)[:, None] * step + np.arange(spec.n_frames)[None, :]
     steps = frames[:, index, :]  # (channels, windows, frames, 10)
     return np.moveaxis(steps, 0, 2).reshape(stop - start, spec.n_frames, -1).astype(np.float32)

@@ -320,9 +320,11 @@ def train(
         width=heads is not None and heads.has_width,
     ).to(device)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
-    scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
-        optimiser, factor=config.lr_factor, patience=config.lr_patience - 1
-    )
+    scheduler = None  # a factor of 1 keeps the rate constant, as the paper trains
+    if config.lr_factor < 1.0:
+        scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
+            optimiser, factor=config.lr_factor, patience=config.lr_patience - 1
+        )
     weights = None
     if heads is not None and config.balance_kinds:
         counts = np.bincount(fit["kind"][fit["kind"] >= 0], minlength=len(KINDS)).astype(float)
@@ -365,7 +367,7 @@ def train(
                 tensors["val_w"],
             )
         val_loss = float(val_total) if config.stop_on == "sum" else terms["mse"]
-        if config.lr_factor < 1.0:
+        if scheduler is not None:
             scheduler.step(val_loss)
         seconds = time.perf_counter() - start
         is_best = val_loss < best_val
@@ -402,6 +404,8 @@ def train(
             "lr_patience": config.lr_patience,
             "hidden": config.hidden,
             "dropout": config.dropout,
+            "log_rms": spec.log_rms,
+            "stop_on": config.stop_on,
             "optimizer": "adam",
             "loss": "mse" if heads is None else "mse + kind_weight ce + width_weight mse",
             "kind_weight": config.kind_weight if heads is not None else None,
