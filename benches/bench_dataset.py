@@ -8,12 +8,12 @@ Prints the wall time, cases/s, and the time of each stage of a chunk, summed ove
 setup (sampling the parameters, the core's case dictionaries, the wear profiles of S3),
 integration (the Rust core; with more than one thread, two chunks at a time are in the core,
 each on all the threads, while the main thread does the rest), axis error (the
-labels), noise (and the float32 cast), writing (HDF5 gzip + flush, the splits), and how long
-the writer waited for the core. Then, for each subset, its share of the time from the first
-chunk to the last (chunks of two subsets may overlap: by their times in the core) and its
-cases/s. With
-``--fraction`` below 1 the 32,000-case figure is extrapolated linearly from the measured cases/s
-of each subset.
+labels), visibility (the core again: each spall case's twin without its spall, for the
+fault_visibility_db label), noise (and the float32 cast), writing (HDF5 gzip + flush, the
+splits), and how long the writer waited for the core. Then, for each subset, its share of
+the time from the first chunk to the last (chunks of two subsets may overlap: by their times
+in the core) and its cases/s. With ``--fraction`` below 1 the 32,000-case figure is
+extrapolated linearly from the measured cases/s of each subset.
 
 ``--speedup F`` also times ``antpoint dataset build`` as a command (a process of its own, as a
 user runs it) at scale F with ``--threads 1`` and ``--threads 2``, best of ``--rounds``
@@ -38,6 +38,10 @@ from antpoint.dataset.build import BuildProgress
 from antpoint.dataset.executors import LocalExecutor
 
 TARGET_S = 60.0
+
+
+#: The stages that run in the core (on the integration threads, overlapped by the others).
+CORE_STAGES = ("integration", "visibility")
 
 
 def load() -> str:
@@ -103,7 +107,7 @@ def main() -> None:
     class Recording(LocalExecutor):
         def results(self, spec, pieces, threads):  # type: ignore[no-untyped-def]
             for result in super().results(spec, pieces, threads):
-                core_s[result.subset] += result.timings["integration"]
+                core_s[result.subset] += sum(result.timings.get(k, 0.0) for k in CORE_STAGES)
                 yield result
 
     def on_progress(p: BuildProgress) -> None:
@@ -134,14 +138,15 @@ def main() -> None:
     print("stage          seconds  of wall   ms/case   (summed over the chunks)")
     for name, seconds in stages.items():
         print(f"{name:14s} {seconds:8.2f} {seconds / wall:8.1%} {1e3 * seconds / n:9.3f}")
-    busy = sum(v for k, v in stages.items() if k != "integration")
+    busy = sum(v for k, v in stages.items() if k not in CORE_STAGES)
+    core = sum(stages.get(k, 0.0) for k in CORE_STAGES)
     if waiting is None:  # one thread: the stages ran in turn
         other = wall - sum(stages.values())
         print(f"{'other':14s} {other:8.2f} {other / wall:8.1%}   (checks, file open and rename)")
     else:
         print(
-            f"integration: the chunks' times in the core add up to {stages['integration']:.2f} s, "
-            f"{stages['integration'] / wall:.2f} chunks in the core on average; the other stages "
+            f"integration and visibility: the chunks' times in the core add up to {core:.2f} s, "
+            f"{core / wall:.2f} chunks in the core on average; the other stages "
             f"({busy:.2f} s on the main thread) overlapped them, and the writer waited "
             f"{waiting:.2f} s for the core"
         )

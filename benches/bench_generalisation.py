@@ -45,6 +45,10 @@ from antpoint.ml.evaluate import _flat, fit_baseline, r2, rmse
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.kinds import KIND_HEAD, has_kind_labels, kind_labels, softmax
 
+#: Training options per spec beyond the defaults, as `antpoint train` takes them
+#: (`--log-rms --stop-on mse` for paper-robust: measured better there, docs/learning.md).
+TRAIN_OPTIONS: dict[str, dict[str, object]] = {"paper-robust": {"log_rms": True, "stop_on": "mse"}}
+
 PRESET_RPM = 300.0
 FLOOR_G = 5e-5
 SHIFT_SEED = 20250000
@@ -155,6 +159,7 @@ def _build(spec: DatasetSpec, path: Path, threads: int) -> Path:
 def _scores(y: np.ndarray, gru: np.ndarray, base: np.ndarray) -> dict:
     return {
         "n": int(y.size),
+        "label_std_arcsec": float(np.std(y)) if y.size else None,
         "gru": {"r2": r2(y, gru), "rmse_arcsec": rmse(y, gru)},
         "baseline": {"r2": r2(y, base), "rmse_arcsec": rmse(y, base)},
     }
@@ -229,7 +234,9 @@ def main() -> None:
     for name in args.train.split(","):
         spec = scaled(load_spec(name), args.scale)
         data_path = _build(spec, work / f"train_{name}_s{args.scale:g}.h5", args.build_threads)
-        model_path = work / f"model_{name}_s{args.scale:g}_e{args.epochs}.pt"
+        options = TRAIN_OPTIONS.get(name, {})
+        tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
+        model_path = work / f"model_{name}_s{args.scale:g}_e{args.epochs}{tag}.pt"
         data = load_dataset(data_path)
         if model_path.exists():
             model = load_model(model_path)
@@ -237,18 +244,25 @@ def main() -> None:
         else:
             t0 = time.perf_counter()
             config = TrainConfig(
-                epochs=args.epochs, patience=args.patience, threads=args.threads, device="cpu"
+                epochs=args.epochs,
+                patience=args.patience,
+                threads=args.threads,
+                device="cpu",
+                **options,  # type: ignore[arg-type]
             )
             model = train(data, config)
             seconds = time.perf_counter() - t0
             save_model(model, model_path)
             model = load_model(model_path)  # scored as a user would: the numpy checkpoint
-        print(f"{name}: trained in {seconds:.0f} s ({len(model.history['loss'])} epochs)")
+        print(
+            f"{name}: trained in {seconds:.0f} s ({len(model.history['loss'])} epochs)"
+            + (f", options {options}" if options else "")
+        )
         with threadpool_limits(limits=args.threads):
             x_tr = np.concatenate([_flat(model, s.signals[s.train]) for s in data.subsets.values()])
             y_tr = np.concatenate([s.labels[s.train, 0] for s in data.subsets.values()])
             baseline = fit_baseline(x_tr, y_tr[:, None])[0]
-            entry: dict = {"train_seconds": seconds, "shifts": {}}
+            entry: dict = {"train_seconds": seconds, "options": options, "shifts": {}}
             entry["shifts"]["own"] = {
                 "text": f"{name}: its own test split",
                 "inside": True,
@@ -284,6 +298,19 @@ def _finite(x):
     return x
 
 
+#: Below this spread of the labels (arcsec) R^2 says nothing: the healthy subset's axis errors
+#: all lie within a few thousandths of an arcsecond, so only its RMSE is printed.
+FLAT_LABELS_ARCSEC = 0.01
+
+
+def _cell(subset: str, e: dict | None, who: str) -> str:
+    if e is None:
+        return "-"
+    spread = e.get("label_std_arcsec", 0.0 if subset == "S0" else None)
+    r2 = "n/a" if spread is not None and spread < FLAT_LABELS_ARCSEC else f"{e[who]['r2']:.3f}"
+    return f"{r2} ({e[who]['rmse_arcsec']:.3f})"
+
+
 def table(name: str, entry: dict) -> str:
     """A markdown table: R^2 (RMSE in arcsec) of the GRU and the baseline per subset."""
     subsets = sorted({s for sh in entry["shifts"].values() for s in sh["subsets"]})
@@ -302,9 +329,7 @@ def table(name: str, entry: dict) -> str:
         for s in subsets:
             e = sh["subsets"].get(s)
             for who in ("gru", "baseline"):
-                row.append(
-                    "-" if e is None else f"{e[who]['r2']:.3f} ({e[who]['rmse_arcsec']:.3f})"
-                )
+                row.append(_cell(s, e, who))
         acc = sh.get("kind_accuracy")
         row.append("-" if acc is None else f"{acc:.3f}")
         lines.append("| " + " | ".join(row) + " |")

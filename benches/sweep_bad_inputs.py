@@ -32,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,7 +102,6 @@ def _env() -> dict[str, str]:
 
 def make_fixtures(fx: Path) -> None:
     import h5py
-    import torch
 
     fx.mkdir(parents=True, exist_ok=True)
     (fx / "tiny.toml").write_text(TINY_SPEC)
@@ -195,9 +195,15 @@ def make_fixtures(fx: Path) -> None:
     variant("d_nosignals.h5", lambda f: f["S2"].__delitem__("signals"))
     variant("d_group.h5", group_signals)
     variant("d_fsnan.h5", lambda f: f["S1"].attrs.__setitem__("fs", np.nan))
-    d = torch.load(fx / "m.pt", weights_only=True)
-    d["input"]["fs"] = float("nan")
-    torch.save(d, fx / "m_nanfs.pt")
+    # A checkpoint (format 2: a zip of header.json and arrays) whose sample rate is NaN.
+    with zipfile.ZipFile(fx / "m.pt") as src, zipfile.ZipFile(fx / "m_nanfs.pt", "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "header.json":
+                header = json.loads(data)
+                header["input"]["fs"] = header["fs_hz"] = float("nan")
+                data = json.dumps(header).encode()
+            dst.writestr(item, data)
 
 
 # ------------------------------------------------------------------------------- the cases
