@@ -17,7 +17,7 @@ def main() -> None:
     with open(evaluation) as fh:
         result = json.load(fh)
     c = result["classification"]
-    title = f"fault kind on the paper test split: accuracy {c['accuracy']:.2%} ({c['n']} cases)"
+    title = f"fault kind, paper test split\naccuracy {c['accuracy']:.2%} of {c['n']} cases"
     plot_confusion(c, out, title=title)
 
 
