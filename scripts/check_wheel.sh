@@ -12,3 +12,17 @@ cd "$work"  # away from the source tree, so that only the installed package can 
 "$work/venv/bin/antpoint" --version
 "$work/venv/bin/antpoint" simulate --preset antenna --duration 0.01 --json > simulate.json
 "$work/venv/bin/python" -c "import json; d = json.load(open('simulate.json')); assert d['status'] == 'ok', d; print('wheel: simulate --json ok, total axis error', d['total_arcsec'], 'arcsec')"
+# A checkpoint loads for prediction without torch: a tiny model trained where torch is (the
+# development install), then predict and report in the bare venv, which has no torch.
+if "$work/venv/bin/python" -c "import torch" 2>/dev/null; then
+    echo "wheel: torch is importable in the bare venv; the no-torch check proves nothing" >&2
+    exit 1
+fi
+quietly() { "$@" > "$work/step.log" 2>&1 || { cat "$work/step.log" >&2; exit 1; }; }
+quietly python3 -m antpoint dataset build --spec paper --scale 0.003 --out "$work/tiny.h5"
+quietly python3 -m antpoint train --dataset "$work/tiny.h5" --out "$work/tiny.pt" --epochs 3
+"$work/venv/bin/antpoint" simulate --preset antenna --fault outer --defect-width-mm 2 \
+    --defect-depth-mm 1 --duration 1 --out rec.h5 > /dev/null
+"$work/venv/bin/antpoint" predict --model "$work/tiny.pt" rec.h5 --rpm 300 --json > predict.json
+"$work/venv/bin/antpoint" report --model "$work/tiny.pt" rec.h5 --rpm 300 --out report.html > /dev/null
+"$work/venv/bin/python" -c "import json; d = json.load(open('predict.json')); print('wheel: predict --json without torch ok, axis error', d['axis_error_arcsec']['median'], 'arcsec; report', __import__('os').path.getsize('report.html'), 'bytes')"
