@@ -164,6 +164,7 @@ def _bad_model(tmp_path, kind, trained_model):
     [
         ("empty", "empty"),
         ("missing-column", "no column 'vib'"),
+        ("channel-on-csv", "map a CSV file's columns with --column"),
         ("non-numeric", "is not a number"),
         ("nan", "NaN"),
         ("too-short", "shorter than one window"),
@@ -184,6 +185,9 @@ def test_bad_inputs_are_one_clear_line(capsys, tmp_path, case, match, trained_mo
     elif case == "missing-column":
         write_csv(csv, x)
         extra = ["--column", "vib"]
+    elif case == "channel-on-csv":  # --channel names HDF5 channels; a CSV's are --column
+        write_csv(csv, x)
+        extra = ["--channel", "x"]
     elif case == "non-numeric":
         write_csv(csv, x)
         lines = csv.read_text().splitlines()

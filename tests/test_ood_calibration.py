@@ -183,6 +183,31 @@ def test_a_checkpoint_without_the_extensions_falls_back_to_the_box(capsys, tmp_p
     assert any("no calibrated interval" in w for w in d["warnings"])
 
 
+def test_a_model_too_small_to_calibrate_says_so_not_that_it_is_old(
+    capsys, tmp_path, trained_model
+):
+    """A model trained with the calibration step on too few cases carries the detector but no
+    interval: the warning says why, rather than asking to retrain a current checkpoint."""
+    from ml_fixtures import rewrite_checkpoint, write_csv
+
+    _, path, data = trained_model
+    small = rewrite_checkpoint(
+        path,
+        tmp_path / "small.pt",
+        header=lambda h: h["extensions"].pop("calibration"),
+        arrays=lambda a: [a.pop(k) for k in list(a) if k.startswith("calibration/")],
+    )
+    s = data.subsets["S1"]
+    csv = write_csv(tmp_path / "c.csv", s.signals[s.test[0], :, 0].astype(float))
+    code, out, err = _run(capsys, "predict", csv, "--model", small, "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["axis_error_arcsec"]["interval_90"] is None
+    assert d["out_of_distribution"]["method"] != "box"
+    warning = next(w for w in d["warnings"] if "no calibrated interval" in w)
+    assert "too few calibration cases" in warning and "from before it" not in warning
+
+
 def test_evaluate_reports_the_coverage(capsys, trained_model, synthetic_dataset):
     _, path, _ = trained_model
     code, out, err = _run(

@@ -78,6 +78,11 @@ def read_named_channels(
         )
     if mapping and suffix not in CSV_SUFFIXES and str(file) != "-":
         raise ConfigError("--column maps the columns of a CSV file; use --channel for HDF5/MATLAB")
+    if channel is not None and (suffix in CSV_SUFFIXES or str(file) == "-"):
+        raise ConfigError(
+            "--channel picks an HDF5 channel or a MATLAB variable; map a CSV file's columns "
+            "with --column NAME=CHANNEL"
+        )
     sigs = []
     for c in channels:
         try:

@@ -440,6 +440,12 @@ def predict_record(
             "calibrated_for": f"one window of {window} samples; the record's interval is its "
             "median plus and minus the median of its windows' half-widths",
         }
+    elif ood:  # trained with the calibration step, which found too few cases to calibrate
+        warnings.append(
+            "the model carries no calibrated interval: its training set held too few "
+            "calibration cases for a 90 % interval; interval_90 is null (train on a larger "
+            "dataset for it)"
+        )
     else:
         warnings.append(
             "the model carries no calibrated interval (a checkpoint from before it): "
