@@ -183,9 +183,7 @@ def test_a_checkpoint_without_the_extensions_falls_back_to_the_box(capsys, tmp_p
     assert any("no calibrated interval" in w for w in d["warnings"])
 
 
-def test_a_model_too_small_to_calibrate_says_so_not_that_it_is_old(
-    capsys, tmp_path, trained_model
-):
+def test_a_model_too_small_to_calibrate_says_so_not_that_it_is_old(capsys, tmp_path, trained_model):
     """A model trained with the calibration step on too few cases carries the detector but no
     interval: the warning says why, rather than asking to retrain a current checkpoint."""
     from ml_fixtures import rewrite_checkpoint, write_csv
