@@ -41,7 +41,7 @@ import numpy as np
 from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
 from antpoint.dataset.spec import DatasetSpec
 from antpoint.ml.data import Dataset, load_dataset
-from antpoint.ml.evaluate import _flat, fit_baseline, r2, rmse
+from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, _flat, fit_baseline, r2, rmse
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.kinds import KIND_HEAD, has_kind_labels, kind_labels, softmax
 
@@ -296,11 +296,6 @@ def _finite(x):
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x
-
-
-#: Below this spread of the labels (arcsec) R^2 says nothing: the healthy subset's axis errors
-#: all lie within a few thousandths of an arcsecond, so only its RMSE is printed.
-FLAT_LABELS_ARCSEC = 0.01
 
 
 def _cell(subset: str, e: dict | None, who: str) -> str:

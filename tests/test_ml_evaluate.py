@@ -104,3 +104,15 @@ def test_a_missing_or_non_hdf5_dataset_file(tmp_path):
     (tmp_path / "x.h5").write_text("no")
     with pytest.raises(DatasetError, match="not a readable HDF5"):
         load_dataset(tmp_path / "x.h5")
+
+
+def test_r2_of_flat_labels_is_shown_as_not_applicable():
+    """A healthy subset's axis errors differ by thousandths of an arcsecond: R^2 against their
+    spread is a huge negative number that says nothing, so the table shows n/a (the JSON keeps
+    the number and the spread beside it)."""
+    from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, r2_text
+
+    assert r2_text(-24571.8, 0.0007) == "n/a"
+    assert r2_text(0.98321, 0.2) == "0.9832"
+    assert r2_text(0.5, FLAT_LABELS_ARCSEC) == "0.5000"
+    assert r2_text(0.5, None) == "0.5000"

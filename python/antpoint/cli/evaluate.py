@@ -129,15 +129,18 @@ def evaluate_command(
         "90 % interval coverage",
     ):
         table.add_column(col, justify="left" if col == "subset" else "right")
+    from antpoint.ml.evaluate import r2_text
+
     for name, e in subsets.items():
         b = e.get("baseline")
+        spread = e.get("label_std_arcsec")
         table.add_row(
             name,
             str(e["n_test"]),
             f"{e['rmse_arcsec']:.4g}",
-            f"{e['r2']:.4f}",
+            r2_text(e["r2"], spread),
             f"{b['rmse_arcsec']:.4g}" if b else "-",
-            f"{b['r2']:.4f}" if b else "-",
+            r2_text(b["r2"], spread) if b else "-",
             f"{e['coverage_90']:.3f}" if e.get("coverage_90") is not None else "-",
         )
     Console().print(table)

@@ -37,6 +37,18 @@ def r2(y_true: np.ndarray, y_pred: np.ndarray) -> float:
     return 1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan")
 
 
+#: Below this spread of a subset's labels (arcsec) R^2 says nothing (a healthy subset's axis
+#: errors all lie within a few thousandths of an arcsecond): the table shows n/a, the RMSE stays.
+FLAT_LABELS_ARCSEC = 0.01
+
+
+def r2_text(r2_value: float, label_std: float | None) -> str:
+    """R^2 for a table: n/a where the labels are flat (:data:`FLAT_LABELS_ARCSEC`)."""
+    if label_std is not None and label_std < FLAT_LABELS_ARCSEC:
+        return "n/a"
+    return f"{r2_value:.4f}"
+
+
 @dataclass
 class SubsetResult:
     """Test-split results of one subset, per target (columns in model.targets order)."""
@@ -53,6 +65,7 @@ class SubsetResult:
             "n_test": int(self.y_true.shape[0]),
             "rmse_arcsec": rmse(self.y_true[:, j], self.y_pred[:, j]),
             "r2": r2(self.y_true[:, j], self.y_pred[:, j]),
+            "label_std_arcsec": float(np.std(self.y_true[:, j])) if self.y_true.size else None,
         }
         if self.baseline_pred is not None:
             out["baseline"] = {
