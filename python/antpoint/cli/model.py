@@ -80,6 +80,7 @@ def info(
         ),
         ("sample rate", f"{out['fs_hz']:g} Hz, windows of {out['window_samples']} samples"),
         ("noise", str(out["noise"])),
+        ("inputs", _inputs_text(out)),
         ("targets", ", ".join(out["targets"])),
         ("heads", ", ".join(out["network"].get("heads", {}))),
         ("trained on", ", ".join(out["subsets"])),
@@ -90,3 +91,11 @@ def info(
     for k, v in rows:
         t.add_row(k, v)
     Console().print(t)
+
+
+def _inputs_text(out: dict) -> str:
+    net = out["network"]
+    what = "the ten features per frame" if out["input"] == "features" else "raw frames"
+    if out.get("log_rms"):
+        what += ", the RMS as its logarithm"
+    return f"{what}; GRU of {net.get('layers', '?')} x {net.get('hidden', '?')} units"

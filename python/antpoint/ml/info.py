@@ -33,6 +33,7 @@ def model_info(path: Path) -> dict[str, Any]:
         "subsets": list(h.get("subsets", [])),
         "window_samples": h["input"]["window_samples"],
         "input": h["input"]["kind"],
+        "log_rms": bool(h["input"].get("log_rms", False)),
         "network": h["network"],
         "training": {
             k: training.get(k)
