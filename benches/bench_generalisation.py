@@ -44,6 +44,7 @@ from antpoint.ml.data import Dataset, load_dataset
 from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, _flat, fit_baseline, r2, rmse
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.kinds import KIND_HEAD, has_kind_labels, kind_labels, softmax
+from antpoint.ml.predictor import predict_with_heads
 
 #: Training options per spec beyond the defaults, as `antpoint train` takes them
 #: (`--log-rms --stop-on mse` for paper-robust: measured better there, docs/learning.md).
@@ -174,12 +175,13 @@ def score(model, baseline, data: Dataset, everything: bool) -> dict:
         idx = np.sort(np.concatenate([sub.train, sub.test])) if everything else sub.test
         x = sub.signals[idx]
         y = sub.labels[idx, 0]
-        gru = model.predict_windows(x)[:, 0]
-        base = baseline.predict(_flat(model, x))
-        out["subsets"][name] = _scores(y, gru, base)
+        inputs = build_inputs(x, model.spec)
+        predicted, raw = predict_with_heads(model, inputs)
+        base = baseline.predict(_flat(model, x, inputs))
+        out["subsets"][name] = _scores(y, predicted[:, 0], base)
         if heads is not None and has_kind_labels(sub.all_labels):
             k = kind_labels(sub.fault_kind, sub.all_labels, heads.rule)[idx]
-            p = np.argmax(softmax(model.heads(build_inputs(x, model.spec))[KIND_HEAD]), axis=1)
+            p = np.argmax(softmax(raw[KIND_HEAD]), axis=1)
             true_k.append(k)
             pred_k.append(p)
     if true_k:

@@ -109,7 +109,7 @@ def evaluate_command(
             entry["targets"] = {t: r.metrics(k) for k, t in enumerate(model.targets)}
         subsets[name] = entry
 
-    classified = add_classification(model, data, out)
+    classified = add_classification(model, data, out, result)
 
     if plot is not None:
         from antpoint.ml.plotting import plot_evaluation
@@ -148,13 +148,13 @@ def evaluate_command(
         print_classification(out)
 
 
-def add_classification(model, data, out: dict) -> bool:
+def add_classification(model, data, out: dict, evaluation=None) -> bool:
     """Add the kind and width scores to ``out``: ``classification`` at the top level and
     ``subsets.<S>.classification``; False (nothing added) for a model without the heads or a
     dataset without the kind labels."""
     from antpoint.ml.evaluate import classification_metrics, classify
 
-    c = classify(model, data)
+    c = classify(model, data, evaluation)
     if c is None:
         return False
     top, per_subset = classification_metrics(c)

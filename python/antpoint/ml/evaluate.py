@@ -20,7 +20,7 @@ import numpy as np
 
 from antpoint.ml.data import Dataset
 from antpoint.ml.inputs import build_inputs
-from antpoint.ml.predictor import Model
+from antpoint.ml.predictor import Model, predict_with_heads
 
 BASELINE_NAME = "hist_gradient_boosting"
 
@@ -59,6 +59,9 @@ class SubsetResult:
     y_pred: np.ndarray
     baseline_pred: np.ndarray | None
     baseline_train_idx: np.ndarray | None  # the training cases the baseline was fitted on
+    #: Every head's raw output on the test windows (the network's one pass; the kind and
+    #: width heads are scored from it by :func:`classify`).
+    heads: dict[str, np.ndarray] | None = None
 
     def metrics(self, j: int = 0) -> dict:
         out: dict[str, object] = {
@@ -82,8 +85,10 @@ class Evaluation:
     subsets: dict[str, SubsetResult] = field(default_factory=dict)
 
 
-def _flat(model: Model, signals: np.ndarray) -> np.ndarray:
-    z = model.norm.standardise(build_inputs(signals, model.spec))
+def _flat(model: Model, signals: np.ndarray, inputs: np.ndarray | None = None) -> np.ndarray:
+    """The baseline's features: the standardised network inputs of ``signals``, flattened
+    (``inputs``: those inputs where the caller has them)."""
+    z = model.norm.standardise(build_inputs(signals, model.spec) if inputs is None else inputs)
     return z.reshape(z.shape[0], -1)
 
 
@@ -131,10 +136,11 @@ def _evaluate(model: Model, data: Dataset, baseline: bool, seed: int) -> Evaluat
         base = fit_baseline(x_tr, y_tr, seed)
     for name, sub in data.subsets.items():
         windows = sub.signals[sub.test]
-        y_pred = model.predict_windows(windows)
+        inputs = build_inputs(windows, model.spec)
+        y_pred, heads = predict_with_heads(model, inputs)
         b_pred = None
         if base is not None:
-            x_te = _flat(model, windows)
+            x_te = _flat(model, windows, inputs)
             b_pred = np.stack([m.predict(x_te) for m in base], axis=-1)
         result.subsets[name] = SubsetResult(
             name,
@@ -143,6 +149,7 @@ def _evaluate(model: Model, data: Dataset, baseline: bool, seed: int) -> Evaluat
             y_pred,
             b_pred,
             sub.train.copy() if baseline else None,
+            heads,
         )
     return result
 
@@ -198,10 +205,13 @@ class Classification:
     subsets: dict[str, SubsetClassification] = field(default_factory=dict)
 
 
-def classify(model: Model, data: Dataset) -> Classification | None:
+def classify(
+    model: Model, data: Dataset, evaluation: Evaluation | None = None
+) -> Classification | None:
     """The kind (and width) head on the test split of every subset, against the kind each
     case's record shows by the rule the model learnt with; None for a model without the heads
-    or a dataset without the kind labels."""
+    or a dataset without the kind labels. With the :func:`evaluate` of the same model and
+    data, its heads' outputs are used rather than run again."""
     from antpoint.ml.kinds import (
         KIND_HEAD,
         SPALL_KINDS,
@@ -218,7 +228,10 @@ def classify(model: Model, data: Dataset) -> Classification | None:
     result = Classification(heads.classes, heads.rule.to_dict())
     for name, sub in data.subsets.items():
         kinds = kind_labels(sub.fault_kind, sub.all_labels, heads.rule)[sub.test]
-        raw = model.heads(build_inputs(sub.signals[sub.test], model.spec))
+        done = evaluation.subsets.get(name) if evaluation is not None else None
+        raw = done.heads if done is not None and done.heads else None
+        if raw is None:
+            raw = model.heads(build_inputs(sub.signals[sub.test], model.spec))
         probs = softmax(raw[KIND_HEAD])
         spall = np.isin(kinds, [heads.classes.index(k) for k in SPALL_KINDS])
         width = sub.params.get(WIDTH_PARAM, np.full(sub.signals.shape[0], np.nan))[sub.test]

@@ -47,7 +47,7 @@ from antpoint.ml.ood import (
     spectral_check,
     spectral_minimum_s,
 )
-from antpoint.ml.predictor import REGRESSION_HEAD, Model
+from antpoint.ml.predictor import Model, predict_with_heads
 from antpoint.physics.pointing import (
     delta_a_exact_arcsec,
     delta_a_first_order_arcsec,
@@ -505,55 +505,39 @@ def _predict_blocks(
     and width where the model has those heads."""
     from threadpoolctl import threadpool_limits
 
-    # The matrices are small: one BLAS thread. Several spin against each other and against
-    # other processes, and made the network and the distances three times slower on a busy
-    # two-core machine.
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _predict_blocks_1(model, y, window, hop, source, x, cal)
-
-
-def _predict_blocks_1(
-    model: Model,
-    y: np.ndarray,
-    window: int,
-    hop: int,
-    source: str,
-    x: np.ndarray,
-    cal: Calibration | None,
-) -> tuple[np.ndarray, WindowVerdict, np.ndarray | None, FaultOutputs | None]:
     from antpoint.ml.kinds import concatenate_outputs, fault_outputs
 
     count = n_windows(y.shape[0], window, hop)
     preds, verdicts, quantiles, faults = [], [], [], []
-    for start in range(0, count, BLOCK_WINDOWS):
-        stop = min(count, start + BLOCK_WINDOWS)
-        windows = cut_windows(y, window, hop, start, stop)
-        with np.errstate(over="ignore", invalid="ignore"):
-            inputs = window_inputs(model.spec, y, windows, hop, start, stop)
-        if not (np.isfinite(windows).all() and np.isfinite(inputs).all()):
-            raise InputFileError(
-                f"{source}: values up to {np.abs(x).max():.3g} are too large for the features "
-                "(they overflow); is the record in m/s^2?"
-            )
-        if model.fault_heads is None:
-            out = model.predict_inputs(inputs)
-        else:  # the network once for every head
-            raw = model.heads(inputs)
-            out = model.norm.unscale_targets(raw[REGRESSION_HEAD])
+    # The matrices are small: one BLAS thread. Several spin against each other and against
+    # other processes, and made the network and the distances three times slower on a busy
+    # two-core machine.
+    with threadpool_limits(limits=1, user_api="blas"):
+        for start in range(0, count, BLOCK_WINDOWS):
+            stop = min(count, start + BLOCK_WINDOWS)
+            windows = cut_windows(y, window, hop, start, stop)
+            with np.errstate(over="ignore", invalid="ignore"):
+                inputs = window_inputs(model.spec, y, windows, hop, start, stop)
+            if not (np.isfinite(windows).all() and np.isfinite(inputs).all()):
+                raise InputFileError(
+                    f"{source}: values up to {np.abs(x).max():.3g} are too large for the "
+                    "features (they overflow); is the record in m/s^2?"
+                )
+            out, raw = predict_with_heads(model, inputs)  # the network once for every head
+            if not np.isfinite(out).all():
+                raise InputFileError(f"{source}: the model's prediction is not a finite number")
+            preds.append(out)
             faults.append(fault_outputs(model, inputs, raw))
-        if not np.isfinite(out).all():
-            raise InputFileError(f"{source}: the model's prediction is not a finite number")
-        preds.append(out)
-        features = frame_features(windows, model.spec, inputs)
-        verdicts.append(check_windows(model, windows, inputs, features))
-        q = None if cal is None else cal.local_quantiles(features)
-        if q is not None:
-            quantiles.append(q)
+            features = frame_features(windows, model.spec, inputs)
+            verdicts.append(check_windows(model, windows, inputs, features))
+            q = None if cal is None else cal.local_quantiles(features)
+            if q is not None:
+                quantiles.append(q)
     return (
         np.concatenate(preds),
         _merge(verdicts),
         np.concatenate(quantiles) if quantiles else None,
-        concatenate_outputs(faults) if faults else None,
+        concatenate_outputs(faults),
     )
 
 

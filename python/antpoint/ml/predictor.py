@@ -45,6 +45,18 @@ class Model(Protocol):
     def target_index(self, name: str = "total_arcsec") -> int: ...
 
 
+def predict_with_heads(
+    model: Model, inputs: np.ndarray
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """One pass of the network over unstandardised sequences (n, steps, n_inputs): the
+    predictions (n, targets) in arcsec and every head's raw output (for the kind and width,
+    :func:`antpoint.ml.kinds.fault_outputs`)."""
+    if inputs.shape[0] == 0:
+        return np.empty((0, len(model.targets))), {}
+    raw = model.heads(inputs)
+    return model.norm.unscale_targets(raw[REGRESSION_HEAD]), raw
+
+
 @dataclass
 class Predictor:
     """Everything prediction needs; loads from a checkpoint without torch."""
