@@ -16,7 +16,14 @@ from rich.console import Console
 from rich.table import Table
 
 from antpoint.cli.app import app
-from antpoint.cli.options import IMAGE, BearingPreset, check_outputs, echo_json
+from antpoint.cli.options import (
+    IMAGE,
+    BearingPreset,
+    RecordFs,
+    RecordUnits,
+    check_outputs,
+    echo_json,
+)
 from antpoint.errors import ConfigError
 from antpoint.limits import check_number
 from antpoint.physics.bearings import bearing as bearing_of
@@ -117,9 +124,7 @@ def envelope(
             show_default=False,
         ),
     ],
-    fs: Annotated[
-        float | None, typer.Option("--fs", help="Sample rate (Hz) where the file does not give it.")
-    ] = None,
+    fs: RecordFs = None,
     column: Annotated[
         str | None, typer.Option("--column", help="CSV signal column: name or 0-based index.")
     ] = None,
@@ -189,14 +194,7 @@ def envelope(
     resolution: Annotated[
         float, typer.Option("--resolution", help="Frequency resolution (Hz) the record must reach.")
     ] = 1.0,
-    units: Annotated[
-        str | None,
-        typer.Option(
-            "--units",
-            help="The record's unit: g or m/s2 (default: the unit its column name carries, else "
-            "m/s2); the analysis runs in m/s2.",
-        ),
-    ] = None,
+    units: RecordUnits = None,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print JSON instead of a table.")
     ] = False,

@@ -7,13 +7,35 @@ import os
 from collections.abc import Sequence
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+import typer
 
 from antpoint.errors import ConfigError
 from antpoint.limits import check_number as check_number
 from antpoint.limits import check_threads as check_threads
+
+# ------------------------------------------------------------ options of the record readers
+# The same option on every command that reads a vibration record (predict, report, envelope).
+
+RecordFs = Annotated[
+    float | None, typer.Option("--fs", help="Sample rate (Hz) where the file does not give it.")
+]
+RecordUnits = Annotated[
+    str | None,
+    typer.Option(
+        "--units",
+        help="The record's unit: g or m/s2 (default: the unit its column names carry, else "
+        "m/s2, the unit antpoint works in).",
+    ),
+]
+ModelChannel = Annotated[
+    str | None, typer.Option("--channel", help="HDF5 channel or .mat variable.")
+]
+ModelPath = Annotated[
+    Path, typer.Option("--model", help="Checkpoint from antpoint train.", show_default=False)
+]
 
 
 class Fault(StrEnum):

@@ -15,7 +15,15 @@ from rich.console import Console
 from rich.table import Table
 
 from antpoint.cli.app import app, err_console
-from antpoint.cli.options import check_number, echo_json, parse_elevations
+from antpoint.cli.options import (
+    ModelChannel,
+    ModelPath,
+    RecordFs,
+    RecordUnits,
+    check_number,
+    echo_json,
+    parse_elevations,
+)
 from antpoint.cli.records import read_named_channels
 from antpoint.errors import InputFileError
 from antpoint.physics.pointing import delta_a_first_order_arcsec
@@ -56,12 +64,8 @@ def predict_command(
             show_default=False,
         ),
     ],
-    model_path: Annotated[
-        Path, typer.Option("--model", help="Checkpoint from antpoint train.", show_default=False)
-    ],
-    fs: Annotated[
-        float | None, typer.Option("--fs", help="Sample rate (Hz) where the file does not give it.")
-    ] = None,
+    model_path: ModelPath,
+    fs: RecordFs = None,
     column: Annotated[
         list[str] | None,
         typer.Option(
@@ -70,9 +74,7 @@ def predict_command(
             "named as the model's channels); a one-channel model takes just NAME or an index.",
         ),
     ] = None,
-    channel: Annotated[
-        str | None, typer.Option("--channel", help="HDF5 channel or .mat variable.")
-    ] = None,
+    channel: ModelChannel = None,
     elevation_deg: Annotated[
         str,
         typer.Option("--elevation-deg", help="Elevations (deg): '10,30,60' or 'start:stop:step'."),
@@ -99,14 +101,7 @@ def predict_command(
             "distribution).",
         ),
     ] = False,
-    units: Annotated[
-        str | None,
-        typer.Option(
-            "--units",
-            help="The record's unit: g or m/s2 (default: the unit its column names carry, else "
-            "m/s2, the model's).",
-        ),
-    ] = None,
+    units: RecordUnits = None,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print JSON instead of a table.")
     ] = False,

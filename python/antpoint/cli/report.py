@@ -12,6 +12,10 @@ import typer
 from antpoint.cli.app import app, err_console
 from antpoint.cli.options import (
     BearingPreset,
+    ModelChannel,
+    ModelPath,
+    RecordFs,
+    RecordUnits,
     check_number,
     check_outputs,
     echo_json,
@@ -48,28 +52,15 @@ def report_command(
             show_default=False,
         ),
     ],
-    model_path: Annotated[
-        Path, typer.Option("--model", help="Checkpoint from antpoint train.", show_default=False)
-    ],
+    model_path: ModelPath,
     out: Annotated[Path | None, typer.Option("--out", help="The report to write (.html).")] = None,
     column: Annotated[
         list[str] | None,
         typer.Option("--column", help="CSV column for a model channel, NAME=CHANNEL, repeatable."),
     ] = None,
-    channel: Annotated[
-        str | None, typer.Option("--channel", help="HDF5 channel or .mat variable.")
-    ] = None,
-    fs: Annotated[
-        float | None, typer.Option("--fs", help="Sample rate (Hz) where the file does not give it.")
-    ] = None,
-    units: Annotated[
-        str | None,
-        typer.Option(
-            "--units",
-            help="The record's unit: g or m/s2 (default: the unit its column names carry, else "
-            "m/s2, the model's).",
-        ),
-    ] = None,
+    channel: ModelChannel = None,
+    fs: RecordFs = None,
+    units: RecordUnits = None,
     rpm: Annotated[
         float | None,
         typer.Option("--rpm", help="Shaft speed (r/min); default: the speed the file gives."),
