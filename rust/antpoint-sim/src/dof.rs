@@ -50,6 +50,20 @@ pub const fn bearing(side: usize) -> usize {
     PER_BEARING * side
 }
 
+/// The five degrees of freedom of bearing `side`: (inner x, inner y, outer x, outer y,
+/// pedestal y).
+#[inline(always)]
+pub const fn bearing_dofs(side: usize) -> (usize, usize, usize, usize, usize) {
+    let i = bearing(side);
+    (
+        i + INNER_X,
+        i + INNER_Y,
+        i + OUTER_X,
+        i + OUTER_Y,
+        i + PEDESTAL_Y,
+    )
+}
+
 /// Axial position of bearing `side` relative to the rotor's centre, in units of L/2: -1 for the
 /// left bearing, +1 for the right one.
 #[inline(always)]

@@ -15,8 +15,8 @@
 
 use crate::contact::{Lanes, Profile, Raceway, WearTrack, Window, LANES};
 use crate::dof::{
-    axial_sign, bearing, INNER_X, INNER_Y, NDOF, NSTATE, OUTER_X, OUTER_Y, PEDESTAL_Y, ROTOR_PITCH,
-    ROTOR_X, ROTOR_Y, ROTOR_YAW,
+    axial_sign, bearing, bearing_dofs, INNER_X, INNER_Y, NDOF, NSTATE, OUTER_X, OUTER_Y,
+    PEDESTAL_Y, ROTOR_PITCH, ROTOR_X, ROTOR_Y, ROTOR_YAW,
 };
 use crate::params::{defect_drop, defect_extent, Case, Race};
 use std::f64::consts::TAU;
@@ -301,14 +301,7 @@ impl Model {
         let mut force = [0.0; NDOF];
         let mut peak: f64 = 0.0;
         for (side, track) in tracks.iter().enumerate() {
-            let i = bearing(side);
-            let (xi, yi, xo, yo, yp) = (
-                i + INNER_X,
-                i + INNER_Y,
-                i + OUTER_X,
-                i + OUTER_Y,
-                i + PEDESTAL_Y,
-            );
+            let (xi, yi, xo, yo, yp) = bearing_dofs(side);
             let c = self.contact_phased(side, t, ph, q[xi] - q[xo], q[yi] - q[yo], track, tau);
             peak = peak.max(c.peak);
             // Shaft half: one spring and one damper between this inner race and its rotor end.
@@ -373,14 +366,7 @@ impl Model {
         let mut e: f64 = (0..NDOF).map(|k| 0.5 * m[k] * v[k] * v[k]).sum();
         let n = self.exponent;
         for side in 0..2 {
-            let i = bearing(side);
-            let (xi, yi, xo, yo, yp) = (
-                i + INNER_X,
-                i + INNER_Y,
-                i + OUTER_X,
-                i + OUTER_Y,
-                i + PEDESTAL_Y,
-            );
+            let (xi, yi, xo, yo, yp) = bearing_dofs(side);
             let (end, _) = self.rotor_end(side, q, v);
             e += 0.5 * self.k_s * ((q[xi] - end[0]).powi(2) + (q[yi] - end[1]).powi(2));
             e += 0.5 * self.k_o * (q[xo].powi(2) + (q[yo] - q[yp]).powi(2));
