@@ -162,21 +162,28 @@ def test_white_noise_is_flagged_with_its_reasons(trained_model):
     assert any("envelope spectrum" in r for r in d["out_of_distribution_reasons"])
 
 
-def test_a_checkpoint_without_the_extensions_falls_back_to_the_box(capsys, tmp_path, trained_model):
+def _predict_with_rewritten_model(capsys, tmp_path, trained_model, header, arrays) -> dict:
+    """predict --json of one test record of S1 by the trained model with its checkpoint's
+    header and arrays rewritten."""
     from ml_fixtures import rewrite_checkpoint, write_csv
 
     _, path, data = trained_model
-    old = rewrite_checkpoint(
-        path,
-        tmp_path / "old.pt",
+    model = rewrite_checkpoint(path, tmp_path / "rewritten.pt", header=header, arrays=arrays)
+    s = data.subsets["S1"]
+    csv = write_csv(tmp_path / "c.csv", s.signals[s.test[0], :, 0].astype(float))
+    code, out, err = _run(capsys, "predict", csv, "--model", model, "--json")
+    assert code == 0, err
+    return json.loads(out)
+
+
+def test_a_checkpoint_without_the_extensions_falls_back_to_the_box(capsys, tmp_path, trained_model):
+    d = _predict_with_rewritten_model(
+        capsys,
+        tmp_path,
+        trained_model,
         header=lambda h: h.update(extensions={}),
         arrays=lambda a: [a.pop(k) for k in list(a) if k.startswith("ood/")],
     )
-    s = data.subsets["S1"]
-    csv = write_csv(tmp_path / "c.csv", s.signals[s.test[0], :, 0].astype(float))
-    code, out, err = _run(capsys, "predict", csv, "--model", old, "--json")
-    assert code == 0, err
-    d = json.loads(out)
     assert d["out_of_distribution"]["method"] == "box"
     assert d["axis_error_arcsec"]["interval_90"] is None
     assert any("no out-of-distribution detector" in w for w in d["warnings"])
@@ -186,20 +193,13 @@ def test_a_checkpoint_without_the_extensions_falls_back_to_the_box(capsys, tmp_p
 def test_a_model_too_small_to_calibrate_says_so_not_that_it_is_old(capsys, tmp_path, trained_model):
     """A model trained with the calibration step on too few cases carries the detector but no
     interval: the warning says why, rather than asking to retrain a current checkpoint."""
-    from ml_fixtures import rewrite_checkpoint, write_csv
-
-    _, path, data = trained_model
-    small = rewrite_checkpoint(
-        path,
-        tmp_path / "small.pt",
+    d = _predict_with_rewritten_model(
+        capsys,
+        tmp_path,
+        trained_model,
         header=lambda h: h["extensions"].pop("calibration"),
         arrays=lambda a: [a.pop(k) for k in list(a) if k.startswith("calibration/")],
     )
-    s = data.subsets["S1"]
-    csv = write_csv(tmp_path / "c.csv", s.signals[s.test[0], :, 0].astype(float))
-    code, out, err = _run(capsys, "predict", csv, "--model", small, "--json")
-    assert code == 0, err
-    d = json.loads(out)
     assert d["axis_error_arcsec"]["interval_90"] is None
     assert d["out_of_distribution"]["method"] != "box"
     warning = next(w for w in d["warnings"] if "no calibrated interval" in w)
