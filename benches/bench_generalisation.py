@@ -16,9 +16,16 @@ It prints, per training spec and shift, whether the shift lies inside the spec's
 ranges, R^2 and RMSE per subset for the GRU and the baseline, and the kind accuracy (cases
 whose kind is clear). Datasets and models are kept in ``--workdir`` and reused when there.
 
+With ``--per-subset`` (the default) it also trains one regression model per fault subset of
+each spec (``antpoint train --subset S1 --no-kinds``, the paper's way, and the way to use
+antpoint when the fault's kind is known, e.g. from ``antpoint envelope``), fits a baseline on
+that subset alone, and scores both on the same subset of every shift: a second table, "the
+kind known". The gap between the two tables is what the pooled model pays for not knowing
+which fault it looks at (docs/learning.md).
+
 Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scale 0.1]
      [--shift-scale S] [--epochs 60] [--threads 1] [--build-threads 2] [--workdir bench_gen]
-     [--shifts a,b]
+     [--shifts a,b] [--no-per-subset]
      [--json out.json] [--markdown out.md]
 
 The full-size run (``--scale 1``) builds 34,000 + 32,000 training cases and 13 shifted datasets;
@@ -40,15 +47,18 @@ import numpy as np
 
 from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
 from antpoint.dataset.spec import DatasetSpec
-from antpoint.ml.data import Dataset, load_dataset
+from antpoint.ml.data import Dataset, load_dataset, subset_names
 from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, _flat, fit_baseline, r2, rmse
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.kinds import KIND_HEAD, has_kind_labels, kind_labels, softmax
 from antpoint.ml.predictor import predict_with_heads
 
 #: Training options per spec beyond the defaults, as `antpoint train` takes them
-#: (`--log-rms --stop-on mse` for paper-robust: measured better there, docs/learning.md).
-TRAIN_OPTIONS: dict[str, dict[str, object]] = {"paper-robust": {"log_rms": True, "stop_on": "mse"}}
+#: (`--log-rms --stop-on mse --experts` for paper-robust: measured better there,
+#: docs/learning.md).
+TRAIN_OPTIONS: dict[str, dict[str, object]] = {
+    "paper-robust": {"log_rms": True, "stop_on": "mse", "experts": True}
+}
 
 PRESET_RPM = 300.0
 FLOOR_G = 5e-5
@@ -192,6 +202,62 @@ def score(model, baseline, data: Dataset, everything: bool) -> dict:
     return out
 
 
+def _train_or_load(data: Dataset, path: Path, config) -> tuple:
+    """The checkpoint at ``path`` (trained on ``data`` with ``config`` when absent), loaded as
+    a user would load it (the numpy checkpoint), and its training seconds."""
+    from antpoint.ml.checkpoint import load_model, save_model
+    from antpoint.ml.train import train
+
+    if path.exists():
+        model = load_model(path)
+        return model, float(sum(model.history.get("seconds", [])))
+    t0 = time.perf_counter()
+    save_model(train(data, config), path)
+    return load_model(path), time.perf_counter() - t0
+
+
+def per_subset(
+    name: str,
+    data_path: Path,
+    stem: str,
+    config,
+    chosen: list[Shift],
+    shifted: dict[str, Path],
+    work: Path,
+    threads: int,
+) -> dict:
+    """One model and one baseline per fault subset of a spec, each scored on its own subset of
+    the own test split and of every shift: {shift: {subset: scores}} plus training seconds."""
+    from threadpoolctl import threadpool_limits
+
+    out: dict = {"train_seconds": {}, "shifts": {"own": {"subsets": {}}}}
+    for sh in chosen:
+        out["shifts"][sh.key] = {"subsets": {}}
+    for sub in [s for s in load_dataset(data_path).subsets if s != "S0"]:
+        data = load_dataset(data_path, subsets=[sub])
+        path = work / f"{stem}_{sub}.pt"
+        alone = dataclasses.replace(config, kinds=False, experts=False)
+        model, seconds = _train_or_load(data, path, alone)
+        out["train_seconds"][sub] = seconds
+        epochs = len(model.history["loss"])
+        print(f"{name} {sub} alone: trained in {seconds:.0f} s ({epochs} epochs)")
+        with threadpool_limits(limits=threads):
+            s = data.subsets[sub]
+            baseline = fit_baseline(_flat(model, s.signals[s.train]), s.labels[s.train, :1])[0]
+            out["shifts"]["own"]["subsets"].update(
+                score(model, baseline, data, everything=False)["subsets"]
+            )
+            for sh in chosen:
+                if sub not in subset_names(shifted[sh.key]):
+                    continue
+                d = load_dataset(shifted[sh.key], subsets=[sub])
+                d.channels = model.spec.channels  # the right bearing's, read as the model's
+                out["shifts"][sh.key]["subsets"].update(
+                    score(model, baseline, d, everything=True)["subsets"]
+                )
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--train", default="paper-robust,paper")
@@ -205,6 +271,12 @@ def main() -> None:
     ap.add_argument("--build-threads", type=int, default=2, help="the core's threads")
     ap.add_argument("--workdir", default="bench_gen")
     ap.add_argument("--shifts", default=None, help="comma list of shift keys (default: all)")
+    ap.add_argument(
+        "--per-subset",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also one model per fault subset (the kind known)",
+    )
     ap.add_argument("--json", default=None)
     ap.add_argument("--markdown", default=None)
     args = ap.parse_args()
@@ -213,8 +285,7 @@ def main() -> None:
     import torch
     from threadpoolctl import threadpool_limits
 
-    from antpoint.ml.checkpoint import load_model, save_model
-    from antpoint.ml.train import TrainConfig, train
+    from antpoint.ml.train import TrainConfig
 
     torch.set_num_threads(args.threads)
     work = Path(args.workdir)
@@ -240,22 +311,14 @@ def main() -> None:
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         model_path = work / f"model_{name}_s{args.scale:g}_e{args.epochs}{tag}.pt"
         data = load_dataset(data_path)
-        if model_path.exists():
-            model = load_model(model_path)
-            seconds = float(sum(model.history.get("seconds", [])))
-        else:
-            t0 = time.perf_counter()
-            config = TrainConfig(
-                epochs=args.epochs,
-                patience=args.patience,
-                threads=args.threads,
-                device="cpu",
-                **options,  # type: ignore[arg-type]
-            )
-            model = train(data, config)
-            seconds = time.perf_counter() - t0
-            save_model(model, model_path)
-            model = load_model(model_path)  # scored as a user would: the numpy checkpoint
+        config = TrainConfig(
+            epochs=args.epochs,
+            patience=args.patience,
+            threads=args.threads,
+            device="cpu",
+            **options,  # type: ignore[arg-type]
+        )
+        model, seconds = _train_or_load(data, model_path, config)
         print(
             f"{name}: trained in {seconds:.0f} s ({len(model.history['loss'])} epochs)"
             + (f", options {options}" if options else "")
@@ -281,12 +344,20 @@ def main() -> None:
                 }
         results["train"][name] = entry
         print(table(name, entry))
+        if args.per_subset:
+            alone = per_subset(
+                name, data_path, model_path.stem, config, chosen, shifted, work, args.threads
+            )
+            for key, sh in entry["shifts"].items():
+                alone["shifts"][key].update(text=sh["text"], inside=sh["inside"])
+            entry["per_subset"] = alone
+            print(table(name, alone, alone=True))
     results["seconds"] = time.perf_counter() - t_all
     if args.json:
         Path(args.json).write_text(json.dumps(_finite(results), indent=1))
     if args.markdown:
         Path(args.markdown).write_text(
-            "\n\n".join(table(n, e) for n, e in results["train"].items()) + "\n"
+            "\n\n".join(_tables(n, e) for n, e in results["train"].items()) + "\n"
         )
 
 
@@ -308,15 +379,25 @@ def _cell(subset: str, e: dict | None, who: str) -> str:
     return f"{r2} ({e[who]['rmse_arcsec']:.3f})"
 
 
-def table(name: str, entry: dict) -> str:
-    """A markdown table: R^2 (RMSE in arcsec) of the GRU and the baseline per subset."""
+def _tables(name: str, entry: dict) -> str:
+    tables = [table(name, entry)]
+    if "per_subset" in entry:
+        tables.append(table(name, entry["per_subset"], alone=True))
+    return "\n\n".join(tables)
+
+
+def table(name: str, entry: dict, alone: bool = False) -> str:
+    """A markdown table: R^2 (RMSE in arcsec) of the GRU and the baseline per subset
+    (``alone``: one model and one baseline per subset, the kind known; no kind column)."""
     subsets = sorted({s for sh in entry["shifts"].values() for s in sh["subsets"]})
     head = ["shift", "inside"]
     for s in subsets:
         head += [f"{s} GRU R² (RMSE)", f"{s} baseline R² (RMSE)"]
-    head.append("kind accuracy")
+    if not alone:
+        head.append("kind accuracy")
+    title = f"trained on `{name}`" + (", one model per subset (the kind known)" if alone else "")
     lines = [
-        f"trained on `{name}`:",
+        f"{title}:",
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
@@ -327,8 +408,9 @@ def table(name: str, entry: dict) -> str:
             e = sh["subsets"].get(s)
             for who in ("gru", "baseline"):
                 row.append(_cell(s, e, who))
-        acc = sh.get("kind_accuracy")
-        row.append("-" if acc is None else f"{acc:.3f}")
+        if not alone:
+            acc = sh.get("kind_accuracy")
+            row.append("-" if acc is None else f"{acc:.3f}")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
