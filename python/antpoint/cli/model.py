@@ -85,6 +85,10 @@ def info(
         ("heads", ", ".join(out["network"].get("heads", {}))),
         ("trained on", ", ".join(out["subsets"])),
         ("training", _training_text(out["training"])),
+        (
+            "experts",
+            ", ".join(f"{k} ({', '.join(v)})" for k, v in out["experts"].items()) or "-",
+        ),
         ("extensions", ", ".join(out["extensions"]) or "-"),
         ("written by", f"antpoint {out['antpoint_version']} (format {out['format_version']})"),
     ]

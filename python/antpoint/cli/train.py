@@ -45,7 +45,7 @@ Examples:
 
   antpoint train --dataset paper.h5 --subset all --out model.pt --epochs 40 --threads 2
 
-  antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse
+  antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts
 """
 
 
@@ -132,6 +132,15 @@ def train_command(
             "noise, speed and unbalance, as in paper-robust) becomes a shift (docs/learning.md).",
         ),
     ] = False,
+    experts: Annotated[
+        bool,
+        typer.Option(
+            "--experts/--no-experts",
+            help="Also train one axis-error network per fault kind on that kind's subsets "
+            "alone, mixed by the kind head's probabilities: better where the conditions vary "
+            "(paper-robust), at about twice the training time (docs/learning.md).",
+        ),
+    ] = False,
     stop_on: Annotated[
         StopOn,
         typer.Option(
@@ -159,6 +168,10 @@ def train_command(
         if not 0.0 <= weight <= 1e3:
             raise ConfigError(f"{name} {weight:g}: expected a weight from 0 to 1000")
     check_threads(threads)
+    if experts and not kinds:
+        raise ConfigError(
+            "--experts --no-kinds: the experts are mixed by the kind head; drop --no-kinds"
+        )
     if channel and len(set(channel)) != len(channel):
         twice = next(c for c in channel if channel.count(c) > 1)
         raise ConfigError(f"--channel {twice}: given twice; name each channel once")
@@ -189,6 +202,7 @@ def train_command(
         width_weight=width_weight,
         log_rms=log_rms,
         stop_on=stop_on.value,
+        experts=experts,
     )
     config.check()
     resolve_device(device.value)  # --device cuda without CUDA fails before the dataset is read
@@ -196,6 +210,11 @@ def train_command(
     console = Console()
     progress = Console(stderr=True)
     data = load_dataset(dataset, subsets_argument(subset), channels=channel or None)
+    if experts and not learns_kinds(data, config):
+        raise ConfigError(
+            f"--experts: {dataset} lacks the fault_visibility_db/wear_depth_um labels the kind "
+            "head learns from (built before antpoint stored them): rebuild it, or drop --experts"
+        )
     sizes = ", ".join(
         f"{n}: {s.train.size} train / {s.test.size} test" for n, s in data.subsets.items()
     )
@@ -243,9 +262,14 @@ def train_command(
             task, completed=(b.epoch - 1) * b.batches + b.batch, epoch=f"{b.epoch}/{b.epochs}"
         )
 
+    def stage(line: str) -> None:
+        # Another network: its epochs count from 1 again.
+        bar.stop()
+        bar.console.print(line, highlight=False)
+
     start = time.perf_counter()
     try:
-        model = train(data, config, on_epoch=show, on_batch=step)
+        model = train(data, config, on_epoch=show, on_batch=step, on_stage=stage)
     finally:
         bar.stop()
     elapsed = time.perf_counter() - start
@@ -273,6 +297,10 @@ def train_command(
                 )
             },
             "heads": list(model.net.head_names),
+            "experts": {
+                kind: info["subsets"]
+                for kind, info in model.extensions.get("experts", {}).get("kinds", {}).items()
+            },
         }
         echo_json(result)
         return
@@ -288,9 +316,17 @@ def train_command(
             f"{t['n_fit']} / {t['n_validation']} / {t.get('n_calibration', 0)}",
         ),
         ("heads", ", ".join(model.net.head_names)),
+        ("experts", _experts_text(model.extensions)),
         ("device", t["device"]),
         ("time", f"{elapsed:.1f} s"),
         ("checkpoint", str(out)),
     ):
         summary.add_row(k, v)
     console.print(summary)
+
+
+def _experts_text(extensions: dict) -> str:
+    kinds = extensions.get("experts", {}).get("kinds", {})
+    if not kinds:
+        return "none"
+    return ", ".join(f"{k} ({', '.join(v['subsets'])})" for k, v in kinds.items())

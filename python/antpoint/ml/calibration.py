@@ -242,6 +242,32 @@ def axis_target(model: Any) -> str:
     return "total_arcsec" if "total_arcsec" in model.targets else model.targets[0]
 
 
+def fit_intervals(
+    model: Any, calibration_windows: np.ndarray, calibration_labels: np.ndarray
+) -> None:
+    """Fit the calibrated intervals on the calibration part (windows, labels) from the model's
+    own predictions, and store them in its extensions (``extensions.calibration``); again
+    whenever the predictions change (per-kind experts attached: antpoint.ml.experts)."""
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.ood import frame_features
+
+    if not calibration_windows.shape[0]:
+        return
+    name = axis_target(model)
+    j = model.targets.index(name)
+    inputs = build_inputs(calibration_windows, model.spec)
+    predicted = model.predict_inputs(inputs)[:, j]
+    clip = bool(non_negative_targets(model)[j])
+    if clip:
+        predicted = np.maximum(predicted, 0.0)
+    features = frame_features(calibration_windows, model.spec, inputs)
+    cal = fit_calibration(predicted, calibration_labels[:, j], name, clip, features=features)
+    if cal is not None:
+        header, cal_arrays = cal.to_extension()
+        model.extensions["calibration"] = header
+        model.arrays.update(cal_arrays)
+
+
 def after_training(
     model: Any,
     fit_windows: np.ndarray,
@@ -263,20 +289,7 @@ def after_training(
 
     spec = model.spec
     extensions = model.extensions
-    if calibration_windows.shape[0]:
-        name = axis_target(model)
-        j = model.targets.index(name)
-        inputs = build_inputs(calibration_windows, spec)
-        predicted = model.predict_inputs(inputs)[:, j]
-        clip = bool(non_negative_targets(model)[j])
-        if clip:
-            predicted = np.maximum(predicted, 0.0)
-        features = frame_features(calibration_windows, spec, inputs)
-        cal = fit_calibration(predicted, calibration_labels[:, j], name, clip, features=features)
-        if cal is not None:
-            header, cal_arrays = cal.to_extension()
-            extensions["calibration"] = header
-            model.arrays.update(cal_arrays)
+    fit_intervals(model, calibration_windows, calibration_labels)
     if fit_windows.shape[0] and heldout_windows.shape[0]:
         ref = frame_features(fit_windows, spec, build_inputs(fit_windows, spec))
         held = frame_features(heldout_windows, spec, build_inputs(heldout_windows, spec))

@@ -134,6 +134,10 @@ def load_model(path: str | Path) -> Predictor:
         raise ModelError(f"{p}: corrupt model checkpoint (sample rate {spec.fs})")
     predictor = Predictor(spec, norm, targets, net, header, rest, weights)
     _check_fault_heads(predictor, p)
+    try:
+        predictor.experts  # noqa: B018 - built now, so a broken expert fails at load
+    except ModelError as exc:
+        raise ModelError(f"{p}: corrupt model checkpoint ({exc})") from None
     return predictor
 
 

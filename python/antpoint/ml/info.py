@@ -47,4 +47,8 @@ def model_info(path: Path) -> dict[str, Any]:
             )
         },
         "extensions": sorted(h.get("extensions", {})),
+        "experts": {
+            kind: info.get("subsets", [])
+            for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
+        },
     }

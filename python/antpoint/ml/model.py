@@ -24,10 +24,11 @@ import torch
 from torch import nn
 
 from antpoint.ml.data import ACCELERATION_UNIT
+from antpoint.ml.experts import Experts
 from antpoint.ml.gru import NumpyGRU
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
 from antpoint.ml.kinds import KIND_HEAD, WIDTH_HEAD, FaultHeads
-from antpoint.ml.predictor import REGRESSION_HEAD, Predictor
+from antpoint.ml.predictor import REGRESSION_HEAD, Predictor, predict_with_heads
 
 HIDDEN_UNITS = 50
 GRU_LAYERS = 2
@@ -125,18 +126,14 @@ class TrainedModel:
                     parts[name].append(out.cpu().numpy().astype(float))
         return {h: np.concatenate(v) if v else np.empty((0, 0)) for h, v in parts.items()}
 
+    @property
+    def experts(self) -> Experts | None:
+        """The per-kind experts attached after training (antpoint.ml.experts), or None."""
+        return Experts.from_model(self)
+
     def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
         """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec."""
-        self.net.eval()
-        device = next(self.net.parameters()).device
-        z = self.norm.standardise(inputs)
-        out = []
-        with torch.no_grad():
-            for start in range(0, z.shape[0], batch_size):
-                xb = torch.from_numpy(z[start : start + batch_size]).to(device)
-                out.append(self.net(xb).cpu().numpy())
-        scaled = np.concatenate(out, axis=0) if out else np.empty((0, len(self.targets)))
-        return self.norm.unscale_targets(scaled)
+        return predict_with_heads(self, inputs)[0]
 
     def predict_windows(self, signals: np.ndarray) -> np.ndarray:
         """Windows (n, window_samples, channels) -> predictions (n, targets) in arcsec."""

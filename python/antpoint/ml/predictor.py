@@ -11,6 +11,7 @@ sections later issues add: calibration, out-of-distribution statistics, more hea
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -19,6 +20,7 @@ from antpoint.ml.gru import NumpyGRU
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
 
 if TYPE_CHECKING:
+    from antpoint.ml.experts import Experts
     from antpoint.ml.kinds import FaultHeads
 
 #: The name of the regression head in the weights (``head.weight``, ``head.bias``).
@@ -35,6 +37,9 @@ class Model(Protocol):
 
     @property
     def fault_heads(self) -> FaultHeads | None: ...
+
+    @property
+    def experts(self) -> Experts | None: ...
 
     def heads(self, inputs: np.ndarray, batch_size: int = 4096) -> dict[str, np.ndarray]: ...
 
@@ -54,7 +59,13 @@ def predict_with_heads(
     if inputs.shape[0] == 0:
         return np.empty((0, len(model.targets))), {}
     raw = model.heads(inputs)
-    return model.norm.unscale_targets(raw[REGRESSION_HEAD]), raw
+    predicted = model.norm.unscale_targets(raw[REGRESSION_HEAD])
+    experts = model.experts
+    if experts is not None:  # per-kind experts, mixed by the kind head (antpoint.ml.experts)
+        from antpoint.ml.kinds import KIND_HEAD
+
+        predicted = experts.mix(predicted, raw[KIND_HEAD], inputs)
+    return predicted, raw
 
 
 @dataclass
@@ -95,6 +106,13 @@ class Predictor:
     def extensions(self) -> dict[str, Any]:
         return self.header.setdefault("extensions", {})
 
+    @cached_property
+    def experts(self) -> Experts | None:
+        """The per-kind experts (antpoint.ml.experts), or None for a model without them."""
+        from antpoint.ml.experts import Experts
+
+        return Experts.from_model(self)
+
     def heads(self, inputs: np.ndarray, batch_size: int = 4096) -> dict[str, np.ndarray]:
         """Every head's raw output for unstandardised sequences (n, steps, n_inputs)."""
         z = self.norm.standardise(inputs)
@@ -109,10 +127,7 @@ class Predictor:
 
     def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
         """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec."""
-        if inputs.shape[0] == 0:
-            return np.empty((0, len(self.targets)))
-        scaled = self.heads(inputs, batch_size)[REGRESSION_HEAD]
-        return self.norm.unscale_targets(scaled)
+        return predict_with_heads(self, inputs)[0]
 
     def predict_windows(self, signals: np.ndarray) -> np.ndarray:
         """Windows (n, window_samples, channels) -> predictions (n, targets) in arcsec."""

@@ -30,6 +30,7 @@ the CPU give the same weights and the same loss history.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -40,7 +41,7 @@ import torch
 from antpoint import __version__
 from antpoint.errors import ConfigError
 from antpoint.limits import check_number, check_threads
-from antpoint.ml.calibration import after_training
+from antpoint.ml.calibration import after_training, fit_intervals
 from antpoint.ml.data import (
     CALIBRATION_FRACTION,
     VALIDATION_FRACTION,
@@ -48,6 +49,8 @@ from antpoint.ml.data import (
     carve_calibration,
     carve_validation,
 )
+from antpoint.ml.experts import EXPERT_KINDS, MIX, Experts
+from antpoint.ml.experts import EXTENSION as EXPERTS_EXTENSION
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
 from antpoint.ml.kinds import (
     KIND_HEAD,
@@ -100,6 +103,9 @@ class TrainConfig:
     kinds: bool = True
     kind_weight: float = 0.1
     width_weight: float = 0.1
+    #: Also one regression network per fault kind, trained on that kind's subsets alone and
+    #: mixed by the kind head's probabilities (antpoint.ml.experts; docs/learning.md).
+    experts: bool = False
     #: Weigh each kind's cross-entropy by the inverse of its share of the fit cases (measured:
     #: no better recall of the rarer spall kind on the paper dataset; off).
     balance_kinds: bool = False
@@ -249,6 +255,7 @@ def train(
     config: TrainConfig = TrainConfig(),
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
+    on_stage: Callable[[str], None] | None = None,
 ) -> TrainedModel:
     """Train one model on all subsets in ``data`` (pooled); return it with its history.
 
@@ -257,13 +264,100 @@ def train(
     data : Dataset
         From :func:`antpoint.ml.data.load_dataset`, with the channels and targets to learn.
     config : TrainConfig
-        Epochs, patience, seed, device, input kind ("features" or "raw"), the kind heads.
+        Epochs, patience, seed, device, input kind ("features" or "raw"), the kind heads,
+        the per-kind experts.
     on_epoch : callable, optional
         Called with an :class:`EpochReport` after each epoch.
     on_batch : callable, optional
         Called with a :class:`BatchReport` after each optimiser step.
+    on_stage : callable, optional
+        Called with a line when training moves on to another network (an expert).
     """
     config.check()
+    if config.experts and not learns_kinds(data, config):
+        raise ConfigError(
+            "--experts: the experts are mixed by the kind head, which this training does not "
+            "learn (--no-kinds, or a dataset without fault_visibility_db/wear_depth_um labels)"
+        )
+    rule = config.rule if learns_kinds(data, config) else None
+    groups = expert_subsets(data, rule) if config.experts else {}
+    if config.experts and not groups:
+        raise ConfigError(
+            "--experts: no subset of the dataset shows a fault (inner, outer or wear) to train "
+            "an expert on"
+        )
+    model, fit, val, cal = _fit_network(data, config, on_epoch, on_batch)
+    # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
+    # network never fitted.
+    held_out = np.concatenate([val["x"], cal["x"]])
+    after_training(model, fit["x"], held_out, cal["x"], cal["y"], config.seed)
+    if groups:
+        train_experts(model, data, config, groups, on_epoch, on_batch, on_stage)
+        # The intervals again, now from the mixture: the experts carve the same calibration
+        # part of each subset (same seed), so none of them fitted these cases either.
+        fit_intervals(model, cal["x"], cal["y"])
+    return model
+
+
+def expert_subsets(data: Dataset, rule: KindRule | None) -> dict[str, list[str]]:
+    """Fault kind -> the subsets an expert for it learns from: those built with that kind in
+    which some case shows it (a healthy subset built as zero wear shows none, and is left to
+    the pooled network)."""
+    groups: dict[str, list[str]] = {}
+    if rule is None:
+        return groups
+    for name, sub in data.subsets.items():
+        if sub.fault_kind not in EXPERT_KINDS:
+            continue
+        shown = kind_labels(sub.fault_kind, sub.all_labels, rule)
+        if np.any(shown == KINDS.index(sub.fault_kind)):
+            groups.setdefault(sub.fault_kind, []).append(name)
+    return groups
+
+
+def train_experts(
+    model: TrainedModel,
+    data: Dataset,
+    config: TrainConfig,
+    groups: dict[str, list[str]],
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
+    on_stage: Callable[[str], None] | None = None,
+) -> None:
+    """Train one regression network per fault kind on its subsets alone (the same settings,
+    no heads of its own) and attach them to ``model`` as its experts (antpoint.ml.experts)."""
+    expert_config = dataclasses.replace(config, kinds=False, experts=False)
+    section: dict = {"mix": MIX, "kinds": {}}
+    for kind, names in groups.items():
+        if on_stage is not None:
+            on_stage(f"expert for {kind} ({', '.join(names)})")
+        part = dataclasses.replace(data, subsets={n: data.subsets[n] for n in names})
+        expert, _, _, _ = _fit_network(part, expert_config, on_epoch, on_batch)
+        weights = {
+            k: v.detach().cpu().numpy().astype(np.float32)
+            for k, v in expert.net.state_dict().items()
+        }
+        arch = expert.net.arch()
+        t = expert.meta["training"]
+        section["kinds"][kind] = {
+            "subsets": list(names),
+            "hidden": arch["hidden"],
+            "layers": arch["layers"],
+            "training": {k: t[k] for k in ("epochs_run", "best_epoch", "best_val_loss", "n_fit")},
+            "seconds": float(sum(expert.history["seconds"])),
+        }
+        model.arrays.update(Experts.arrays_of(kind, weights, expert.norm))
+    model.extensions[EXPERTS_EXTENSION] = section
+
+
+def _fit_network(
+    data: Dataset,
+    config: TrainConfig,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
+) -> tuple[TrainedModel, dict, dict, dict]:
+    """The network alone, trained: the model (without its calibration, detector or experts)
+    and its fit, validation and calibration parts."""
     if config.threads is not None:
         torch.set_num_threads(config.threads)
     device = resolve_device(config.device)
@@ -406,6 +500,7 @@ def train(
             "dropout": config.dropout,
             "log_rms": spec.log_rms,
             "stop_on": config.stop_on,
+            "experts": config.experts,
             "optimizer": "adam",
             "loss": "mse" if heads is None else "mse + kind_weight ce + width_weight mse",
             "kind_weight": config.kind_weight if heads is not None else None,
@@ -432,11 +527,7 @@ def train(
         meta,
         fault_heads=heads,
     )
-    # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
-    # network never fitted.
-    held_out = np.concatenate([val["x"], cal["x"]])
-    after_training(model, fit["x"], held_out, cal["x"], cal["y"], config.seed)
-    return model
+    return model, fit, val, cal
 
 
 def subsets_argument(subset: str) -> str | Sequence[str]:

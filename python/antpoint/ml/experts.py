@@ -1,0 +1,126 @@
+"""Per-kind experts: one regression network per fault kind, mixed by the kind head.
+
+Under drawn conditions a 20 ms window often leaves the fault's kind open (docs/learning.md:
+an unseen inner spall, a faint outer one and light wear all look healthy, but their axis errors
+differ), and one pooled regression head pays for that: told the kind, the same features predict
+the axis error markedly better. A model trained with experts (``antpoint train --experts``)
+therefore carries, beside its pooled network with the kind head, one regression network per
+fault kind, each trained on that kind's subsets alone, and predicts
+
+    y = p_none * pooled(x) + sum over kinds k of p_k * expert_k(x)
+
+with p the kind head's probabilities. A kind without an expert (none, or a kind the dataset
+lacks) keeps the pooled prediction. Each expert reads the same inputs as the pooled network
+with its own standardisation and target scaling.
+
+In the checkpoint (docs/model_format.md) the experts are the extension ``experts``:
+``{"mix": "kind_probability", "kinds": {kind: {"subsets": [...], "hidden": H, "layers": L,
+"training": {...}}}}`` and their arrays ``experts/<kind>/weights/<torch name>`` and
+``experts/<kind>/normalisation/<statistic>``. numpy only: prediction never imports torch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from antpoint.errors import ModelError
+from antpoint.ml.gru import NumpyGRU
+from antpoint.ml.inputs import Normalisation
+from antpoint.ml.kinds import KINDS, softmax
+
+EXTENSION = "experts"
+MIX = "kind_probability"
+#: The kinds an expert can stand for (``none`` keeps the pooled network's prediction).
+EXPERT_KINDS = tuple(k for k in KINDS if k != "none")
+_REGRESSION_HEAD = "head"
+
+
+@dataclass(frozen=True)
+class Expert:
+    """One kind's regression network: its weights and its own training statistics."""
+
+    network: NumpyGRU
+    norm: Normalisation
+
+    def predict(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
+        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets), arcsec."""
+        z = self.norm.standardise(inputs)
+        out = [
+            self.network.forward(z[i : i + batch_size])[_REGRESSION_HEAD]
+            for i in range(0, z.shape[0], batch_size)
+        ]
+        return self.norm.unscale_targets(np.concatenate(out))
+
+
+@dataclass(frozen=True)
+class Experts:
+    """The experts of a model by kind, and how their predictions are mixed."""
+
+    experts: dict[str, Expert]
+
+    def mix(self, pooled: np.ndarray, kind_logits: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """The mixture of the pooled predictions (n, targets) and every expert's, weighted by
+        the kind head's probabilities (from its logits, (n, kinds))."""
+        p = softmax(kind_logits)
+        out = np.array(pooled, dtype=float, copy=True)
+        if out.shape[0] == 0:
+            return out
+        for kind, expert in self.experts.items():
+            w = p[:, KINDS.index(kind)][:, None]
+            out += w * (expert.predict(inputs) - pooled)
+        return out
+
+    @staticmethod
+    def arrays_of(kind: str, weights: dict[str, np.ndarray], norm: Normalisation) -> dict:
+        """One expert's checkpoint arrays, by their names under ``arrays/``."""
+        out = {f"{EXTENSION}/{kind}/weights/{k}": np.asarray(v) for k, v in weights.items()}
+        for k, v in norm.arrays().items():
+            out[f"{EXTENSION}/{kind}/normalisation/{k}"] = v
+        return out
+
+    @classmethod
+    def from_model(cls, model: Any) -> Experts | None:
+        """A model's experts from its extensions and arrays, or None where it has none.
+
+        Raises ModelError where the header names experts whose arrays are missing or do not
+        fit the model's inputs and targets, or where the model has no kind head to mix them.
+        """
+        section = (getattr(model, "extensions", None) or {}).get(EXTENSION)
+        if not section:
+            return None
+        if section.get("mix") != MIX:
+            raise ModelError(f"the experts mix by {section.get('mix')!r}, expected {MIX!r}")
+        if model.fault_heads is None:
+            raise ModelError("the model has experts but no kind head to mix them")
+        arrays = model.arrays
+        experts = {}
+        for kind, info in dict(section.get("kinds", {})).items():
+            if kind not in EXPERT_KINDS:
+                raise ModelError(f"an expert for kind {kind!r}: expected one of {EXPERT_KINDS}")
+            prefix = f"{EXTENSION}/{kind}/"
+            weights = {
+                k[len(prefix + "weights/") :]: v
+                for k, v in arrays.items()
+                if k.startswith(prefix + "weights/")
+            }
+            norm = {
+                k[len(prefix + "normalisation/") :]: v
+                for k, v in arrays.items()
+                if k.startswith(prefix + "normalisation/")
+            }
+            try:
+                network = NumpyGRU(weights, int(info["layers"]), (_REGRESSION_HEAD,))
+                expert = Expert(network, Normalisation.from_arrays(norm))
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ModelError(f"the {kind} expert is incomplete ({exc})") from None
+            except ModelError as exc:
+                raise ModelError(f"the {kind} expert: {exc}") from None
+            if network.n_inputs != model.spec.n_inputs:
+                raise ModelError(f"the {kind} expert does not read the model's inputs")
+            if network.heads[_REGRESSION_HEAD][0].shape[0] != len(model.targets):
+                raise ModelError(f"the {kind} expert does not predict the model's targets")
+            experts[kind] = expert
+        return cls(experts) if experts else None

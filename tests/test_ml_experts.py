@@ -1,0 +1,252 @@
+"""Per-kind experts (antpoint.ml.experts): one regression network per fault kind, mixed by the
+kind head's probabilities; trained, stored, loaded without torch and calibrated on the mixture."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+from antpoint.cli.app import main  # noqa: E402
+from antpoint.errors import ConfigError, ModelError  # noqa: E402
+from antpoint.ml.experts import Experts  # noqa: E402
+from antpoint.ml.kinds import KIND_HEAD, KINDS  # noqa: E402
+
+EPOCHS = 6
+
+
+class _Constant:
+    """A stand-in expert that predicts one value for every window."""
+
+    def __init__(self, value: float):
+        self.value = value
+
+    def predict(self, inputs: np.ndarray) -> np.ndarray:
+        return np.full((inputs.shape[0], 1), self.value)
+
+
+def _logits(kind_probabilities: list[list[float]]) -> np.ndarray:
+    return np.log(np.asarray(kind_probabilities))
+
+
+def test_the_mixture_weighs_each_expert_by_its_kind_probability():
+    experts = Experts({"inner": _Constant(10.0), "outer": _Constant(20.0), "wear": _Constant(40.0)})
+    pooled = np.array([[1.0], [1.0], [1.0], [1.0]])
+    p = [
+        [1.0 - 3e-12, 1e-12, 1e-12, 1e-12],  # none: the pooled network's own prediction
+        [1e-12, 1.0 - 3e-12, 1e-12, 1e-12],  # inner: the inner expert's
+        [0.25, 0.25, 0.25, 0.25],  # undecided: the plain average
+        [0.5, 0.0 + 1e-300, 0.0 + 1e-300, 0.5],  # none or wear, half each
+    ]
+    mixed = experts.mix(pooled, _logits(p), np.zeros((4, 3, 2)))
+    np.testing.assert_allclose(mixed[:, 0], [1.0, 10.0, (1 + 10 + 20 + 40) / 4, 20.5], atol=1e-9)
+
+
+def test_a_kind_without_an_expert_keeps_the_pooled_prediction():
+    experts = Experts({"inner": _Constant(10.0)})
+    mixed = experts.mix(np.array([[3.0]]), _logits([[0.2, 0.2, 0.3, 0.3]]), np.zeros((1, 3, 2)))
+    assert mixed[0, 0] == pytest.approx(0.8 * 3.0 + 0.2 * 10.0)
+
+
+@pytest.fixture(scope="module")
+def expert_model(kind_dataset, tmp_path_factory):
+    """(trained model, checkpoint path, dataset, config): the kind dataset with experts."""
+    from antpoint.ml.checkpoint import save_model
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.train import TrainConfig, train
+
+    data = load_dataset(kind_dataset)
+    config = TrainConfig(epochs=EPOCHS, patience=EPOCHS, seed=0, threads=1, experts=True)
+    model = train(data, config)
+    path = save_model(model, tmp_path_factory.mktemp("experts") / "experts.pt")
+    return model, path, data, config
+
+
+def test_every_fault_subset_gets_its_expert_and_the_checkpoint_says_so(expert_model):
+    from antpoint.ml.checkpoint import load_model
+
+    model, path, _, _ = expert_model
+    section = model.extensions["experts"]
+    assert section["mix"] == "kind_probability"
+    assert {k: v["subsets"] for k, v in section["kinds"].items()} == {
+        "inner": ["S1"],
+        "outer": ["S2"],
+        "wear": ["S3"],
+    }
+    loaded = load_model(path)
+    assert loaded.experts is not None and set(loaded.experts.experts) == {"inner", "outer", "wear"}
+    assert model.meta["training"]["experts"] is True
+
+
+def test_the_checkpoint_predicts_the_mixture_of_independently_trained_experts(expert_model):
+    """Each expert is the model ``train`` gives on its subset alone with the same settings (the
+    same seed, so the same weights on the CPU): the loaded checkpoint, numpy only, predicts
+    p_none * pooled + sum p_k * expert_k of those separately trained models."""
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.predictor import REGRESSION_HEAD
+    from antpoint.ml.train import train
+
+    model, path, data, config = expert_model
+    loaded = load_model(path)
+    windows = np.concatenate([s.signals[s.test] for s in data.subsets.values()])
+    inputs = build_inputs(windows, loaded.spec)
+    raw = loaded.heads(inputs)
+    z = raw[KIND_HEAD] - raw[KIND_HEAD].max(axis=1, keepdims=True)
+    p = np.exp(z) / np.exp(z).sum(axis=1, keepdims=True)
+    expected = p[:, [0]] * loaded.norm.unscale_targets(raw[REGRESSION_HEAD])
+    alone = dataclasses.replace(config, kinds=False, experts=False)
+    for kind, name in (("inner", "S1"), ("outer", "S2"), ("wear", "S3")):
+        separate = train(load_dataset(data.path, subsets=[name]), alone)
+        expected += p[:, [KINDS.index(kind)]] * separate.predict_inputs(inputs)
+    np.testing.assert_allclose(loaded.predict_inputs(inputs), expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(model.predict_inputs(inputs), expected, rtol=1e-5, atol=1e-6)
+
+
+def test_the_intervals_are_calibrated_on_the_mixture(expert_model):
+    """The stored calibration is the one fitted from the mixture's predictions (not the pooled
+    network's) on each subset's calibration part, the cases no network fitted."""
+    from antpoint.ml.calibration import fit_calibration, non_negative_targets
+    from antpoint.ml.data import carve_calibration
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.ood import frame_features
+
+    model, _, data, config = expert_model
+    cal = [
+        carve_calibration(s.train, config.calibration_fraction, config.seed)[1]
+        for s in data.subsets.values()
+    ]
+    windows = np.concatenate([s.signals[i] for s, i in zip(data.subsets.values(), cal)])
+    labels = np.concatenate([s.labels[i, 0] for s, i in zip(data.subsets.values(), cal)])
+    inputs = build_inputs(windows, model.spec)
+    features = frame_features(windows, model.spec, inputs)
+    clip = bool(non_negative_targets(model)[0])
+
+    def calibration_of(predicted):
+        predicted = np.maximum(predicted, 0.0) if clip else predicted
+        fitted = fit_calibration(predicted, labels, model.targets[0], clip, features=features)
+        return fitted.to_extension()[0]
+
+    mixed = model.predict_inputs(inputs)[:, 0]
+    pooled = model.norm.unscale_targets(model.heads(inputs)["head"])[:, 0]
+    stored = model.extensions["calibration"]
+    assert stored["n_calibration"] == labels.size
+    assert stored == calibration_of(mixed)
+    assert stored != calibration_of(pooled)
+
+
+def test_a_healthy_subset_built_as_zero_wear_gets_no_expert(kind_dataset):
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.kinds import KindRule
+    from antpoint.ml.train import expert_subsets
+
+    data = load_dataset(kind_dataset)
+    s3 = data.subsets["S3"]
+    healthy = dataclasses.replace(
+        s3,
+        name="S0",
+        all_labels={**s3.all_labels, "wear_depth_um": np.zeros_like(s3.labels[:, 0])},
+    )
+    data = dataclasses.replace(data, subsets={**data.subsets, "S0": healthy})
+    assert expert_subsets(data, KindRule()) == {"inner": ["S1"], "outer": ["S2"], "wear": ["S3"]}
+
+
+def test_experts_need_the_kind_head(kind_dataset):
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.train import TrainConfig, train
+
+    data = load_dataset(kind_dataset)
+    with pytest.raises(ConfigError, match="--experts: the experts are mixed by the kind head"):
+        train(data, TrainConfig(epochs=1, threads=1, kinds=False, experts=True))
+
+
+def test_a_checkpoint_with_a_broken_expert_is_refused(expert_model, tmp_path):
+    from antpoint.ml.checkpoint import load_model
+    from ml_fixtures import rewrite_checkpoint
+
+    _, path, _, _ = expert_model
+
+    def drop(arrays):
+        del arrays["experts/outer/weights/gru.weight_hh_l0"]
+
+    p = tmp_path / "broken.pt"
+    rewrite_checkpoint(path, p, arrays=drop)
+    with pytest.raises(ModelError, match="corrupt model checkpoint.*outer expert"):
+        load_model(p)
+
+
+def test_train_experts_on_the_command_line_then_predict(capsys, tmp_path, kind_dataset):
+    from ml_fixtures import case_signals
+
+    out = tmp_path / "e.pt"
+    code = main(
+        [
+            "train",
+            "--dataset",
+            str(kind_dataset),
+            "--out",
+            str(out),
+            "--epochs",
+            "2",
+            "--threads",
+            "1",
+            "--experts",
+            "--json",
+        ]
+    )
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    summary = json.loads(captured.out)
+    assert summary["experts"] == {"inner": ["S1"], "outer": ["S2"], "wear": ["S3"]}
+    assert "expert for outer (S2)" in captured.err
+    assert main(["model", "info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["experts"] == summary["experts"]
+
+    record = tmp_path / "r.csv"
+    x = case_signals(1.0, 0.5, np.random.default_rng(3), n=2000)
+    np.savetxt(
+        record, x, delimiter=",", header="left_outer_x,left_outer_y,left_pedestal_y", comments=""
+    )
+    code = main(
+        [
+            "predict",
+            "--model",
+            str(out),
+            str(record),
+            "--fs",
+            "10000",
+            "--json",
+            "--allow-extrapolation",
+        ]
+    )
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    result = json.loads(captured.out)
+    assert result["axis_error_arcsec"]["median"] >= 0.0
+    assert result["fault"]["kind"] in KINDS
+
+
+@pytest.mark.parametrize(
+    ("which", "extra", "match"),
+    [
+        ("kind", ["--no-kinds"], "drop --no-kinds"),
+        ("synthetic", [], "lacks the fault_visibility_db"),
+    ],
+)
+def test_experts_without_the_kind_head_is_one_line_on_the_command_line(
+    capsys, tmp_path, kind_dataset, synthetic_dataset, which, extra, match
+):
+    dataset = kind_dataset if which == "kind" else synthetic_dataset
+    out = tmp_path / "e.pt"
+    args = ["train", "--dataset", dataset, "--out", out, "--epochs", "1", "--experts", *extra]
+    code = main([str(a) for a in args])
+    err = capsys.readouterr().err.strip()
+    assert code == 1
+    assert len(err.splitlines()) == 1 and match in err, err
+    assert not out.exists()
