@@ -32,6 +32,10 @@ NOT_RUN = {
     "antpoint dataset build --spec paper-robust --out robust.h5": (
         "the full 34,000-case robust build: benches/bench_generalisation.py runs it"
     ),
+    "antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts": (
+        "six minutes on the full robust build above; tests/test_ml_experts.py trains with "
+        "--experts on the command line"
+    ),
     "antpoint dataset build --spec paper --out big.h5 --executor dask "
     "--scheduler tcp://HOST:8786": (
         "needs a Dask scheduler at a placeholder address; tests/test_dataset_dask.py builds on "
