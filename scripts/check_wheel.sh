@@ -20,9 +20,10 @@ if "$work/venv/bin/python" -c "import torch" 2>/dev/null; then
 fi
 quietly() { "$@" > "$work/step.log" 2>&1 || { cat "$work/step.log" >&2; exit 1; }; }
 quietly python3 -m antpoint dataset build --spec paper --scale 0.003 --out "$work/tiny.h5"
-quietly python3 -m antpoint train --dataset "$work/tiny.h5" --out "$work/tiny.pt" --epochs 3
+# With --experts, so that the per-kind experts' numpy path runs without torch too.
+quietly python3 -m antpoint train --dataset "$work/tiny.h5" --out "$work/tiny.pt" --epochs 3 --experts
 "$work/venv/bin/antpoint" simulate --preset antenna --fault outer --defect-width-mm 2 \
     --defect-depth-mm 1 --duration 1 --out rec.h5 > /dev/null
 "$work/venv/bin/antpoint" predict --model "$work/tiny.pt" rec.h5 --rpm 300 --json > predict.json
 "$work/venv/bin/antpoint" report --model "$work/tiny.pt" rec.h5 --rpm 300 --out report.html > /dev/null
-"$work/venv/bin/python" -c "import json; d = json.load(open('predict.json')); print('wheel: predict --json without torch ok, axis error', d['axis_error_arcsec']['median'], 'arcsec; report', __import__('os').path.getsize('report.html'), 'bytes')"
+"$work/venv/bin/python" -c "import json; d = json.load(open('predict.json')); print('wheel: predict --json without torch ok (a model with experts), axis error', d['axis_error_arcsec']['median'], 'arcsec, kind', d['fault']['kind'], '; report', __import__('os').path.getsize('report.html'), 'bytes')"

@@ -46,6 +46,22 @@ def test_the_mixture_weighs_each_expert_by_its_kind_probability():
     np.testing.assert_allclose(mixed[:, 0], [1.0, 10.0, (1 + 10 + 20 + 40) / 4, 20.5], atol=1e-9)
 
 
+def test_an_expert_runs_only_on_the_windows_its_kind_weighs_in():
+    class Counting(_Constant):
+        rows = 0
+
+        def predict(self, inputs):
+            Counting.rows += inputs.shape[0]
+            return super().predict(inputs)
+
+    experts = Experts({"inner": Counting(10.0)})
+    sure_none = [1.0 - 1e-9, 1e-9 / 3, 1e-9 / 3, 1e-9 / 3]
+    half = [0.5, 0.5 - 2e-12, 1e-12, 1e-12]
+    mixed = experts.mix(np.ones((2, 1)), _logits([sure_none, half]), np.zeros((2, 3, 2)))
+    assert Counting.rows == 1  # the window that is surely healthy skips the inner expert
+    np.testing.assert_allclose(mixed[:, 0], [1.0, 5.5], atol=1e-8)
+
+
 def test_a_kind_without_an_expert_keeps_the_pooled_prediction():
     experts = Experts({"inner": _Constant(10.0)})
     mixed = experts.mix(np.array([[3.0]]), _logits([[0.2, 0.2, 0.3, 0.3]]), np.zeros((1, 3, 2)))

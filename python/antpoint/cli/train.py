@@ -138,7 +138,7 @@ def train_command(
             "--experts/--no-experts",
             help="Also train one axis-error network per fault kind on that kind's subsets "
             "alone, mixed by the kind head's probabilities: better where the conditions vary "
-            "(paper-robust), at about twice the training time (docs/learning.md).",
+            "(paper-robust), at about 1.5 times the training time (docs/learning.md).",
         ),
     ] = False,
     stop_on: Annotated[

@@ -10,8 +10,9 @@ fault kind, each trained on that kind's subsets alone, and predicts
     y = p_none * pooled(x) + sum over kinds k of p_k * expert_k(x)
 
 with p the kind head's probabilities. A kind without an expert (none, or a kind the dataset
-lacks) keeps the pooled prediction. Each expert reads the same inputs as the pooled network
-with its own standardisation and target scaling.
+lacks) keeps the pooled prediction; a window whose probability for a kind is below
+``SKIP_WEIGHT`` is not run through that kind's expert (prediction time). Each expert reads
+the same inputs as the pooled network with its own standardisation and target scaling.
 
 In the checkpoint (docs/model_format.md) the experts are the extension ``experts``:
 ``{"mix": "kind_probability", "kinds": {kind: {"subsets": [...], "hidden": H, "layers": L,
@@ -36,6 +37,8 @@ MIX = "kind_probability"
 #: The kinds an expert can stand for (``none`` keeps the pooled network's prediction).
 EXPERT_KINDS = tuple(k for k in KINDS if k != "none")
 _REGRESSION_HEAD = "head"
+#: The kind probability below which a window skips that kind's expert (prediction time).
+SKIP_WEIGHT = 1e-6
 
 
 @dataclass(frozen=True)
@@ -66,11 +69,13 @@ class Experts:
         the kind head's probabilities (from its logits, (n, kinds))."""
         p = softmax(kind_logits)
         out = np.array(pooled, dtype=float, copy=True)
-        if out.shape[0] == 0:
-            return out
         for kind, expert in self.experts.items():
-            w = p[:, KINDS.index(kind)][:, None]
-            out += w * (expert.predict(inputs) - pooled)
+            w = p[:, KINDS.index(kind)]
+            # A window whose kind head gives this kind next to nothing is not run through its
+            # expert: it would move the mixture by under SKIP_WEIGHT times the experts' spread.
+            used = w >= SKIP_WEIGHT
+            if used.any():
+                out[used] += w[used, None] * (expert.predict(inputs[used]) - pooled[used])
         return out
 
     @staticmethod
