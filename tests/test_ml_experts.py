@@ -247,6 +247,13 @@ def test_train_experts_on_the_command_line_then_predict(capsys, tmp_path, kind_d
     assert result["axis_error_arcsec"]["median"] >= 0.0
     assert result["fault"]["kind"] in KINDS
 
+    page = tmp_path / "report.html"
+    args = ["report", "--model", out, record, "--fs", "10000", "--rpm", "300", "--out", page]
+    code = main([str(a) for a in [*args, "--allow-extrapolation"]])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "inner (S1), outer (S2), wear (S3), mixed by the kind" in page.read_text()
+
 
 @pytest.mark.parametrize(
     ("which", "extra", "match"),

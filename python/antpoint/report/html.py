@@ -297,6 +297,7 @@ def render_html(report: Report) -> str:
                 ["sample rate", f"{model['fs_hz']:g} Hz"],
                 ["noise in training", escape(str(model.get("noise")))],
                 ["targets", escape(", ".join(model["targets"]))],
+                ["per-kind experts", _experts_cell(model.get("experts") or {})],
                 ["written by", f"antpoint {escape(str(model.get('antpoint_version')))}"],
             ],
             left=2,
@@ -308,3 +309,10 @@ def render_html(report: Report) -> str:
         "</footer></body></html>"
     )
     return "\n".join(parts) + "\n"
+
+
+def _experts_cell(experts: dict) -> str:
+    if not experts:
+        return "none: one network for every kind"
+    kinds = ", ".join(f"{escape(k)} ({escape(', '.join(v))})" for k, v in experts.items())
+    return f"{kinds}, mixed by the kind's probability"
