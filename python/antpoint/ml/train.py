@@ -22,6 +22,10 @@ the cross-entropy over the cases whose kind is not ambiguous, the width's MSE (m
 over the training spalls) over the cases whose spall shows. Early stopping watches that sum on
 the validation part; each term is kept in the history.
 
+With ``experts`` (``antpoint train --experts``), the pooled network is followed by one
+regression network per fault kind, each trained the same way on that kind's subsets alone, and
+the calibrated intervals are fitted again on their mixture (:mod:`antpoint.ml.experts`).
+
 Reproducibility: the weights are initialised from ``torch.manual_seed(seed)`` and the batches
 are shuffled by a generator of their own seeded from ``seed``, so two runs with the same seed on
 the CPU give the same weights and the same loss history.
@@ -333,10 +337,7 @@ def train_experts(
             on_stage(f"expert for {kind} ({', '.join(names)})")
         part = dataclasses.replace(data, subsets={n: data.subsets[n] for n in names})
         expert, _, _, _ = _fit_network(part, expert_config, on_epoch, on_batch)
-        weights = {
-            k: v.detach().cpu().numpy().astype(np.float32)
-            for k, v in expert.net.state_dict().items()
-        }
+        stored = expert.predictor()  # the weights and statistics as a checkpoint holds them
         arch = expert.net.arch()
         t = expert.meta["training"]
         section["kinds"][kind] = {
@@ -346,7 +347,7 @@ def train_experts(
             "training": {k: t[k] for k in ("epochs_run", "best_epoch", "best_val_loss", "n_fit")},
             "seconds": float(sum(expert.history["seconds"])),
         }
-        model.arrays.update(Experts.arrays_of(kind, weights, expert.norm))
+        model.arrays.update(Experts.arrays_of(kind, stored.weights, stored.norm))
     model.extensions[EXPERTS_EXTENSION] = section
 
 
