@@ -273,3 +273,24 @@ def test_experts_without_the_kind_head_is_one_line_on_the_command_line(
     assert code == 1
     assert len(err.splitlines()) == 1 and match in err, err
     assert not out.exists()
+
+
+def test_experts_need_a_subset_that_shows_a_fault(kind_dataset):
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.train import TrainConfig, train
+
+    data = load_dataset(kind_dataset)
+    hidden = {
+        name: dataclasses.replace(
+            sub,
+            all_labels={
+                **sub.all_labels,
+                "fault_visibility_db": np.full(sub.labels.shape[0], -200.0),
+                "wear_depth_um": np.zeros(sub.labels.shape[0]),
+            },
+        )
+        for name, sub in data.subsets.items()
+    }
+    data = dataclasses.replace(data, subsets=hidden)
+    with pytest.raises(ConfigError, match="no subset of the dataset shows a fault"):
+        train(data, TrainConfig(epochs=1, threads=1, experts=True))
