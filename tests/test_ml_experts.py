@@ -177,7 +177,7 @@ def test_experts_need_the_kind_head(kind_dataset):
     from antpoint.ml.train import TrainConfig, train
 
     data = load_dataset(kind_dataset)
-    with pytest.raises(ConfigError, match="--experts: the experts are mixed by the kind head"):
+    with pytest.raises(ConfigError, match="--experts --no-kinds: .* drop --no-kinds"):
         train(data, TrainConfig(epochs=1, threads=1, kinds=False, experts=True))
 
 

@@ -168,10 +168,6 @@ def train_command(
         if not 0.0 <= weight <= 1e3:
             raise ConfigError(f"{name} {weight:g}: expected a weight from 0 to 1000")
     check_threads(threads)
-    if experts and not kinds:
-        raise ConfigError(
-            "--experts --no-kinds: the experts are mixed by the kind head; drop --no-kinds"
-        )
     if channel and len(set(channel)) != len(channel):
         twice = next(c for c in channel if channel.count(c) > 1)
         raise ConfigError(f"--channel {twice}: given twice; name each channel once")
@@ -182,6 +178,7 @@ def train_command(
         BatchReport,
         EpochReport,
         TrainConfig,
+        check_experts,
         learns_kinds,
         resolve_device,
         subsets_argument,
@@ -210,11 +207,7 @@ def train_command(
     console = Console()
     progress = Console(stderr=True)
     data = load_dataset(dataset, subsets_argument(subset), channels=channel or None)
-    if experts and not learns_kinds(data, config):
-        raise ConfigError(
-            f"--experts: {dataset} lacks the fault_visibility_db/wear_depth_um labels the kind "
-            "head learns from (built before antpoint stored them): rebuild it, or drop --experts"
-        )
+    check_experts(data, config)  # before any progress line: a refusal is one line
     sizes = ", ".join(
         f"{n}: {s.train.size} train / {s.test.size} test" for n, s in data.subsets.items()
     )

@@ -138,6 +138,10 @@ class TrainConfig:
             raise ConfigError(
                 f"calibration fraction: must lie in [0, 1), got {self.calibration_fraction}"
             )
+        if self.experts and not self.kinds:
+            raise ConfigError(
+                "--experts --no-kinds: the experts are mixed by the kind head; drop --no-kinds"
+            )
         check_threads(self.threads)
         check_number("seed", self.seed)
         if self.device not in DEVICES:
@@ -278,18 +282,7 @@ def train(
         Called with a line when training moves on to another network (an expert).
     """
     config.check()
-    if config.experts and not learns_kinds(data, config):
-        raise ConfigError(
-            "--experts: the experts are mixed by the kind head, which this training does not "
-            "learn (--no-kinds, or a dataset without fault_visibility_db/wear_depth_um labels)"
-        )
-    rule = config.rule if learns_kinds(data, config) else None
-    groups = expert_subsets(data, rule) if config.experts else {}
-    if config.experts and not groups:
-        raise ConfigError(
-            "--experts: no subset of the dataset shows a fault (inner, outer or wear) to train "
-            "an expert on"
-        )
+    groups = check_experts(data, config)
     model, fit, val, cal = _fit_network(data, config, on_epoch, on_batch)
     # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
     # network never fitted.
@@ -301,6 +294,27 @@ def train(
         # part of each subset (same seed), so none of them fitted these cases either.
         fit_intervals(model, cal["x"], cal["y"])
     return model
+
+
+def check_experts(data: Dataset, config: TrainConfig) -> dict[str, list[str]]:
+    """What ``--experts`` trains on ``data`` (:func:`expert_subsets`; empty without experts),
+    or a ConfigError where it cannot: no kind head to mix them, or no fault to learn."""
+    if not config.experts:
+        return {}
+    config.check()
+    if not learns_kinds(data, config):
+        raise ConfigError(
+            f"--experts: {data.path} lacks the fault_visibility_db/wear_depth_um labels the "
+            "kind head learns from (built before antpoint stored them): rebuild it, or drop "
+            "--experts"
+        )
+    groups = expert_subsets(data, config.rule)
+    if not groups:
+        raise ConfigError(
+            "--experts: no subset of the dataset shows a fault (inner, outer or wear) to train "
+            "an expert on"
+        )
+    return groups
 
 
 def expert_subsets(data: Dataset, rule: KindRule | None) -> dict[str, list[str]]:
