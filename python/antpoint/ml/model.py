@@ -26,9 +26,9 @@ from torch import nn
 from antpoint.ml.data import ACCELERATION_UNIT
 from antpoint.ml.experts import Experts
 from antpoint.ml.gru import NumpyGRU
-from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
+from antpoint.ml.inputs import InputSpec, Normalisation
 from antpoint.ml.kinds import KIND_HEAD, WIDTH_HEAD, FaultHeads
-from antpoint.ml.predictor import REGRESSION_HEAD, Predictor, predict_with_heads
+from antpoint.ml.predictor import REGRESSION_HEAD, Predictor, Predicts
 
 HIDDEN_UNITS = 50
 GRU_LAYERS = 2
@@ -95,7 +95,7 @@ class GRURegressor(nn.Module):
 
 
 @dataclass
-class TrainedModel:
+class TrainedModel(Predicts):
     """A torch network with its input recipe, normalisation and provenance, as training leaves
     it. :meth:`predictor` turns it into what a checkpoint holds and prediction runs."""
 
@@ -130,18 +130,6 @@ class TrainedModel:
     def experts(self) -> Experts | None:
         """The per-kind experts attached after training (antpoint.ml.experts), or None."""
         return Experts.from_model(self)
-
-    def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
-        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec."""
-        return predict_with_heads(self, inputs)[0]
-
-    def predict_windows(self, signals: np.ndarray) -> np.ndarray:
-        """Windows (n, window_samples, channels) -> predictions (n, targets) in arcsec."""
-        return self.predict_inputs(build_inputs(signals, self.spec))
-
-    def target_index(self, name: str = "total_arcsec") -> int:
-        """Index of a target; the first one when ``name`` is not among them."""
-        return self.targets.index(name) if name in self.targets else 0
 
     def predictor(self) -> Predictor:
         """The numpy model of a checkpoint: these weights, this recipe, and the header that

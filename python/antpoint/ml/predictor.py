@@ -51,14 +51,14 @@ class Model(Protocol):
 
 
 def predict_with_heads(
-    model: Model, inputs: np.ndarray
+    model: Model, inputs: np.ndarray, batch_size: int = 4096
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """One pass of the network over unstandardised sequences (n, steps, n_inputs): the
     predictions (n, targets) in arcsec and every head's raw output (for the kind and width,
     :func:`antpoint.ml.kinds.fault_outputs`)."""
     if inputs.shape[0] == 0:
         return np.empty((0, len(model.targets))), {}
-    raw = model.heads(inputs)
+    raw = model.heads(inputs, batch_size)
     predicted = model.norm.unscale_targets(raw[REGRESSION_HEAD])
     experts = model.experts
     if experts is not None:  # per-kind experts, mixed by the kind head (antpoint.ml.experts)
@@ -68,8 +68,29 @@ def predict_with_heads(
     return predicted, raw
 
 
+class Predicts:
+    """What a model with ``heads``, ``norm``, ``spec`` and ``targets`` predicts from them: the
+    same for the numpy :class:`Predictor` and the freshly trained torch model."""
+
+    spec: InputSpec
+    targets: tuple[str, ...]
+
+    def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
+        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec."""
+        # The subclasses are the Model (heads, norm, fault_heads, experts); this base is not.
+        return predict_with_heads(self, inputs, batch_size)[0]  # type: ignore[arg-type]
+
+    def predict_windows(self, signals: np.ndarray) -> np.ndarray:
+        """Windows (n, window_samples, channels) -> predictions (n, targets) in arcsec."""
+        return self.predict_inputs(build_inputs(signals, self.spec))
+
+    def target_index(self, name: str = "total_arcsec") -> int:
+        """Index of a target; the first one when ``name`` is not among them."""
+        return self.targets.index(name) if name in self.targets else 0
+
+
 @dataclass
-class Predictor:
+class Predictor(Predicts):
     """Everything prediction needs; loads from a checkpoint without torch."""
 
     spec: InputSpec
@@ -124,15 +145,3 @@ class Predictor:
             head: np.concatenate(chunks) if chunks else np.empty((0, 0))
             for head, chunks in parts.items()
         }
-
-    def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
-        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec."""
-        return predict_with_heads(self, inputs)[0]
-
-    def predict_windows(self, signals: np.ndarray) -> np.ndarray:
-        """Windows (n, window_samples, channels) -> predictions (n, targets) in arcsec."""
-        return self.predict_inputs(build_inputs(signals, self.spec))
-
-    def target_index(self, name: str = "total_arcsec") -> int:
-        """Index of a target; the first one when ``name`` is not among them."""
-        return self.targets.index(name) if name in self.targets else 0
