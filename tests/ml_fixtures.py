@@ -31,13 +31,34 @@ def case_signals(
     for c in range(len(CHANNELS)):
         phase = rng.uniform(0, 2 * np.pi)
         tone = a * np.sin(2 * np.pi * 300.0 * t + phase)
-        impacts = np.zeros(n)
-        period = 40  # samples: 250 Hz impact rate
-        for s in range(int(rng.integers(0, period)), n, period):
-            k = np.arange(n - s)
-            impacts[s:] += b * np.exp(-k / 4.0) * np.sin(2 * np.pi * 3000.0 * k / fs)
+        impacts = impact_train(b, 40, rng, n, fs)  # every 40 samples: a 250 Hz impact rate
         out[:, c] = tone + impacts + 0.05 * rng.normal(size=n)
     return out
+
+
+def impact_train(
+    b: float, period: int, rng: np.random.Generator, n: int = N_SAMPLES, fs: float = FS
+) -> np.ndarray:
+    """Decaying 3 kHz impacts of amplitude b every ``period`` samples, from a random start."""
+    impacts = np.zeros(n)
+    for s in range(int(rng.integers(0, period)), n, period):
+        k = np.arange(n - s)
+        impacts[s:] += b * np.exp(-k / 4.0) * np.sin(2 * np.pi * 3000.0 * k / fs)
+    return impacts
+
+
+def _root_attrs(f, name: str, seed: int) -> None:
+    """The root attributes of a complete synthetic dataset; its cases stand in for cases of
+    the antenna preset (at 280-320 r/min where a subset draws the speed)."""
+    f.attrs.update(
+        format="antpoint-dataset",
+        format_version=1,
+        antpoint_version="test",
+        spec=f'name = "{name}"\npreset = "antenna"\nseed = {seed}\n',
+        spec_name=name,
+        seed=seed,
+        complete=True,
+    )
 
 
 def write_dataset(
@@ -50,16 +71,7 @@ def write_dataset(
     rng = np.random.default_rng(seed)
     kinds = {"S1": "inner", "S2": "outer", "S3": "wear"}
     with h5py.File(path, "w") as f:
-        f.attrs.update(
-            format="antpoint-dataset",
-            format_version=1,
-            antpoint_version="test",
-            # The synthetic cases stand in for cases of the antenna preset at 280-320 r/min.
-            spec='name = "synthetic"\npreset = "antenna"\nseed = 0\n',
-            spec_name="synthetic",
-            seed=seed,
-            complete=True,
-        )
+        _root_attrs(f, "synthetic", seed)
         for name, n in n_cases.items():
             g = f.create_group(name)
             a = rng.uniform(0.5, 2.0, n)
@@ -150,15 +162,7 @@ def write_kind_dataset(path: Path, n: int = 150, seed: int = 1) -> Path:
     rng = np.random.default_rng(seed)
     t = np.arange(N_SAMPLES) / FS
     with h5py.File(path, "w") as f:
-        f.attrs.update(
-            format="antpoint-dataset",
-            format_version=1,
-            antpoint_version="test",
-            spec='name = "synthetic-kinds"\npreset = "antenna"\nseed = 1\n',
-            spec_name="synthetic-kinds",
-            seed=seed,
-            complete=True,
-        )
+        _root_attrs(f, "synthetic-kinds", seed)
         for name, kind, period in (("S1", "inner", 40), ("S2", "outer", 23), ("S3", "wear", 0)):
             a = rng.uniform(0.5, 2.0, n)
             width = rng.uniform(0.5, 8.0, n)
@@ -169,11 +173,7 @@ def write_kind_dataset(path: Path, n: int = 150, seed: int = 1) -> Path:
             for i in range(n):
                 x = case_signals(a[i], 0.0, rng)
                 if shows[i]:
-                    impacts = np.zeros(N_SAMPLES)
-                    for s in range(int(rng.integers(0, period)), N_SAMPLES, period):
-                        k = np.arange(N_SAMPLES - s)
-                        impacts[s:] += b[i] * np.exp(-k / 4.0) * np.sin(2 * np.pi * 3000 * k / FS)
-                    x += impacts[:, None]
+                    x += impact_train(b[i], period, rng)[:, None]
                 x += 0.4 * depth[i] * np.sin(2 * np.pi * 1200.0 * t)[:, None]
                 signals[i] = x
             g = f.create_group(name)
