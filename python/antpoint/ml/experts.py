@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from antpoint.errors import ModelError
-from antpoint.ml.gru import NumpyGRU
+from antpoint.ml.gru import REGRESSION_HEAD, NumpyGRU
 from antpoint.ml.inputs import Normalisation
 from antpoint.ml.kinds import KINDS, softmax
 
@@ -36,7 +36,6 @@ EXTENSION = "experts"
 MIX = "kind_probability"
 #: The kinds an expert can stand for (``none`` keeps the pooled network's prediction).
 EXPERT_KINDS = tuple(k for k in KINDS if k != "none")
-_REGRESSION_HEAD = "head"
 #: The kind probability below which a window skips that kind's expert (prediction time).
 SKIP_WEIGHT = 1e-6
 
@@ -50,12 +49,8 @@ class Expert:
 
     def predict(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
         """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets), arcsec."""
-        z = self.norm.standardise(inputs)
-        out = [
-            self.network.forward(z[i : i + batch_size])[_REGRESSION_HEAD]
-            for i in range(0, z.shape[0], batch_size)
-        ]
-        return self.norm.unscale_targets(np.concatenate(out))
+        raw = self.network.forward_in_batches(self.norm.standardise(inputs), batch_size)
+        return self.norm.unscale_targets(raw[REGRESSION_HEAD])
 
 
 @dataclass(frozen=True)
@@ -117,7 +112,7 @@ class Experts:
                 if k.startswith(prefix + "normalisation/")
             }
             try:
-                network = NumpyGRU(weights, int(info["layers"]), (_REGRESSION_HEAD,))
+                network = NumpyGRU(weights, int(info["layers"]), (REGRESSION_HEAD,))
                 expert = Expert(network, Normalisation.from_arrays(norm))
             except (KeyError, TypeError, ValueError) as exc:
                 raise ModelError(f"the {kind} expert is incomplete ({exc})") from None
@@ -125,7 +120,7 @@ class Experts:
                 raise ModelError(f"the {kind} expert: {exc}") from None
             if network.n_inputs != model.spec.n_inputs:
                 raise ModelError(f"the {kind} expert does not read the model's inputs")
-            if network.heads[_REGRESSION_HEAD][0].shape[0] != len(model.targets):
+            if network.heads[REGRESSION_HEAD][0].shape[0] != len(model.targets):
                 raise ModelError(f"the {kind} expert does not predict the model's targets")
             experts[kind] = expert
         return cls(experts) if experts else None

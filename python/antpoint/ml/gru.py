@@ -20,6 +20,9 @@ import numpy as np
 
 from antpoint.errors import ModelError
 
+#: The name of the regression head in the weights (``head.weight``, ``head.bias``).
+REGRESSION_HEAD = "head"
+
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
     # Written with tanh, which neither overflows nor loses precision for large |x|.
@@ -85,3 +88,15 @@ class NumpyGRU:
         """Every head's output for a batch of sequences: {head: (batch, outputs)}."""
         last = self.last_hidden(x)
         return {head: last @ w.T + b for head, (w, b) in self.heads.items()}
+
+    def forward_in_batches(self, x: np.ndarray, batch_size: int = 4096) -> dict[str, np.ndarray]:
+        """:meth:`forward` over ``batch_size`` sequences at a time (the recurrence's working
+        arrays stay that size), concatenated; (0, 0) arrays for no sequences."""
+        parts: dict[str, list[np.ndarray]] = {head: [] for head in self.heads}
+        for start in range(0, x.shape[0], batch_size):
+            for head, out in self.forward(x[start : start + batch_size]).items():
+                parts[head].append(out)
+        return {
+            head: np.concatenate(chunks) if chunks else np.empty((0, 0))
+            for head, chunks in parts.items()
+        }

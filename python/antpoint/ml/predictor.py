@@ -16,15 +16,12 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from antpoint.ml.gru import NumpyGRU
+from antpoint.ml.gru import REGRESSION_HEAD, NumpyGRU
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
 
 if TYPE_CHECKING:
     from antpoint.ml.experts import Experts
     from antpoint.ml.kinds import FaultHeads
-
-#: The name of the regression head in the weights (``head.weight``, ``head.bias``).
-REGRESSION_HEAD = "head"
 
 
 class Model(Protocol):
@@ -136,12 +133,4 @@ class Predictor(Predicts):
 
     def heads(self, inputs: np.ndarray, batch_size: int = 4096) -> dict[str, np.ndarray]:
         """Every head's raw output for unstandardised sequences (n, steps, n_inputs)."""
-        z = self.norm.standardise(inputs)
-        parts: dict[str, list[np.ndarray]] = {head: [] for head in self.network.heads}
-        for start in range(0, z.shape[0], batch_size):
-            for head, out in self.network.forward(z[start : start + batch_size]).items():
-                parts[head].append(out)
-        return {
-            head: np.concatenate(chunks) if chunks else np.empty((0, 0))
-            for head, chunks in parts.items()
-        }
+        return self.network.forward_in_batches(self.norm.standardise(inputs), batch_size)
