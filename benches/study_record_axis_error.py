@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import time
 from pathlib import Path
 
@@ -37,8 +36,9 @@ import numpy as np
 
 from antpoint.dataset import load_spec, scaled, with_seed
 from antpoint.dataset.chunk import STATUS_OK, finish_chunk, integrate_chunk, prepare_chunk
+from antpoint.jsonsafe import dumps
 from antpoint.ml.checkpoint import load_model
-from antpoint.ml.evaluate import r2, rmse
+from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, r2, rmse
 from antpoint.ml.predict import cut_windows, predict_record
 from antpoint.physics.axis import axis_error
 from bench_generalisation import shifts
@@ -66,6 +66,16 @@ def simulate_subset(spec, name: str, window: int, hop: int, threads: int):
     return np.concatenate(records), np.concatenate(labels)
 
 
+def _r2(truth: np.ndarray, predicted: np.ndarray) -> float:
+    """R^2, NaN where the labels are flat (as the benchmark's n/a: only the RMSE says
+    something there)."""
+    return r2(truth, predicted) if truth.std() >= FLAT_LABELS_ARCSEC else float("nan")
+
+
+def _text(value: float) -> str:
+    return "n/a" if np.isnan(value) else f"{value:.3f}"
+
+
 def score(model, records: np.ndarray, labels: np.ndarray, fs: float) -> dict:
     """R^2 and RMSE of every window and of every record's median."""
     window_pred, record_pred = [], []
@@ -79,9 +89,9 @@ def score(model, records: np.ndarray, labels: np.ndarray, fs: float) -> dict:
     truth = np.median(labels, axis=1)
     return {
         "records": int(truth.size),
-        "window_r2": r2(labels.ravel(), window_pred_a.ravel()),
+        "window_r2": _r2(labels.ravel(), window_pred_a.ravel()),
         "window_rmse": rmse(labels.ravel(), window_pred_a.ravel()),
-        "record_r2": r2(truth, np.asarray(record_pred)),
+        "record_r2": _r2(truth, np.asarray(record_pred)),
         "record_rmse": rmse(truth, np.asarray(record_pred)),
         "record_label_std": float(truth.std()),
     }
@@ -98,8 +108,8 @@ def markdown(rows: dict[str, dict]) -> str:
             for name, s in m["subsets"].items():
                 lines.append(
                     f"| {model} | {text} | {'yes' if m['inside'] else 'no'} | {name} | "
-                    f"{s['records']} | {s['window_r2']:.3f} / {s['window_rmse']:.3f}″ | "
-                    f"{s['record_r2']:.3f} / {s['record_rmse']:.3f}″ | "
+                    f"{s['records']} | {_text(s['window_r2'])} / {s['window_rmse']:.3f}″ | "
+                    f"{_text(s['record_r2'])} / {s['record_rmse']:.3f}″ | "
                     f"{s['record_label_std']:.3f}″ |"
                 )
     return "\n".join(lines) + "\n"
@@ -160,7 +170,7 @@ def main() -> None:
             "scale": args.scale,
             "rows": rows,
         }
-        args.json.write_text(json.dumps(out, indent=2))
+        args.json.write_text(dumps(out)[0])  # strict JSON: a flat subset's R² is null
 
 
 if __name__ == "__main__":

@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
+from antpoint.jsonsafe import dumps
 from antpoint.ml.checkpoint import load_model
 from antpoint.ml.data import load_dataset
 from antpoint.ml.kinds import AMBIGUOUS, kind_labels
@@ -138,7 +138,7 @@ def main() -> None:
         args.markdown.write_text(table)
     if args.json:
         out = {"model": str(args.model), "spec": args.spec, "scale": args.scale, "rows": rows}
-        args.json.write_text(json.dumps(out, indent=2))
+        args.json.write_text(dumps(out)[0])
 
 
 if __name__ == "__main__":
