@@ -21,7 +21,6 @@ from __future__ import annotations
 import contextlib
 import itertools
 import json
-import math
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -41,6 +40,7 @@ from antpoint.dataset.chunk import (
     ChunkResult,
     base_config,
     case_config,
+    record_samples,
 )
 from antpoint.dataset.executors import Executor, LocalExecutor
 from antpoint.dataset.sampling import split_indices
@@ -98,11 +98,6 @@ class BuildReport:
 def partial_path(out: str | Path) -> Path:
     out = Path(out)
     return out.with_name(out.name + ".partial")
-
-
-def n_samples(spec: DatasetSpec) -> int:
-    # The core rounds duration * fs half away from zero.
-    return int(math.floor(spec.duration * spec.fs + 0.5))
 
 
 # ---------------------------------------------------------------------------- checks
@@ -236,7 +231,7 @@ def build_lock(out: Path) -> Iterator[None]:
 
 def _create(path: Path, spec: DatasetSpec) -> None:
     """A fresh partial file: every array allocated, every status -1, complete False."""
-    samples, channels = n_samples(spec), len(spec.channels)
+    samples, channels = record_samples(spec), len(spec.channels)
     base = base_config(spec)
     try:
         with h5py.File(path, "w") as h5:

@@ -9,6 +9,7 @@ same chunks out and write them in any order.
 from __future__ import annotations
 
 import copy
+import math
 import time
 from dataclasses import dataclass, field
 from threading import Event
@@ -56,10 +57,15 @@ class ChunkResult:
     build: str = ""  # antpoint.build_identity of the process that computed it
 
 
+def record_samples(spec: DatasetSpec) -> int:
+    """Samples of the record a case stores (the core rounds duration * fs half away from 0)."""
+    return int(math.floor(spec.duration * spec.fs + 0.5))
+
+
 def base_config(spec: DatasetSpec) -> dict[str, Any]:
     """The spec's machine (its preset or config file, checked) with its record settings."""
     sim = {
-        "duration": spec.duration,
+        "duration": spec.simulated_duration,
         "fs": spec.fs,
         "settle": spec.settle,
         "settle_step": spec.settle_step,
@@ -192,8 +198,9 @@ def integrate_chunk(
     # in the finishing stage that overlaps the next chunk's integration.
     t0 = time.perf_counter()
     columns = [DOF_NAMES.index(c) for c in prepared.spec.channels]
+    stored = slice(-record_samples(prepared.spec), None)  # the record of a longer context
     visibility = visibility_labels(
-        ran, acc[:, :, columns], columns, status == STATUS_OK, threads, cancel
+        ran, acc[:, stored][:, :, columns], columns, status == STATUS_OK, threads, cancel
     )
     prepared.timings["visibility"] = time.perf_counter() - t0
     return IntegratedChunk(prepared, disp, acc, status, step, retried, visibility)
@@ -209,24 +216,25 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
 
     t0 = time.perf_counter()
     support = p.base["structure"]["support_distance"]
+    stored = slice(-record_samples(spec), None)  # the record of a longer context
     labels = {name: np.full(n, np.nan) for name in LABELS}
     if ok.any():  # a dropped case's NaN orbit has no axis error
-        for name, values in zip(AXIS_LABELS, axis_error(disp[ok], support)):
+        for name, values in zip(AXIS_LABELS, axis_error(disp[ok][:, stored], support)):
             labels[name][ok] = values
     timings["axis_error"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     columns = [DOF_NAMES.index(c) for c in spec.channels]
     measured = acc[:, :, columns]
-    signals = np.full(measured.shape, np.nan, dtype=np.float32)
+    signals = np.full((n, record_samples(spec), len(columns)), np.nan, dtype=np.float32)
     params = p.params
     for j in np.flatnonzero(ok):
         snr = params["noise_snr_db"][j] if "noise_snr_db" in params else spec.noise_snr_db
         floor = params["noise_floor_g"][j] if "noise_floor_g" in params else spec.noise_floor_g
         clean = measured[j]
-        if snr is not None or floor:
+        if snr is not None or floor:  # over the whole context: its power sets the noise
             clean = add_noise(clean, snr, noise_rng(spec, subset, p.start + int(j)), floor)
-        signals[j] = clean
+        signals[j] = clean[stored]
     timings["noise"] = time.perf_counter() - t0
 
     labels.update(run.visibility)

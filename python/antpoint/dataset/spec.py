@@ -89,6 +89,7 @@ TOP_KEYS = (
     "config_sha256",
     "seed",
     "duration",
+    "context",
     "fs",
     "settle",
     "settle_step",
@@ -160,6 +161,16 @@ class DatasetSpec:
 
     #: The RK4 step of the settle (s); None: the preset's record step (docs/convergence.md).
     settle_step: float | None = None
+
+    #: Seconds each case is simulated for after the settle, of which the record stored is the
+    #: last ``duration``; the noise is set over all of it, as on a long record. None: the
+    #: record alone (docs/dataset_format.md, "context").
+    context: float | None = None
+
+    @property
+    def simulated_duration(self) -> float:
+        """What the core simulates of each case after the settle (s)."""
+        return self.duration if self.context is None else self.context
 
     def subset(self, name: str) -> SubsetSpec:
         for s in self.subsets:
@@ -416,6 +427,13 @@ def parse_spec(data: dict[str, Any], base_dir: Path | None = None) -> DatasetSpe
     fs = _number("fs", data["fs"])
     if duration <= 0 or fs <= 0:
         raise ConfigError("duration, fs: must be positive")
+    context = None
+    if "context" in data:
+        context = _number("context", data["context"])
+        if not context >= duration:
+            raise ConfigError(
+                f"context: must be at least the record's duration ({duration} s), got {context}"
+            )
     settle = None
     if "settle" in data:
         settle = _number("settle", data["settle"])
@@ -470,6 +488,7 @@ def parse_spec(data: dict[str, Any], base_dir: Path | None = None) -> DatasetSpe
         fs=fs,
         settle=settle,
         settle_step=settle_step,
+        context=context,
         channels=tuple(channels),
         noise_snr_db=noise,
         train_fraction=train,
@@ -559,6 +578,7 @@ def spec_to_toml(spec: DatasetSpec) -> str:
         "config_sha256": spec.machine_sha256 if spec.config is not None else None,
         "seed": spec.seed,
         "duration": spec.duration,
+        "context": spec.context,
         "fs": spec.fs,
         "settle": spec.settle,
         "settle_step": spec.settle_step,

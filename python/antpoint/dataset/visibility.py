@@ -106,7 +106,9 @@ def fault_visibility_db(
         return out
     twins = [twin_without_spall(cases[i]) for i in todo]
     run = simulate_batch([], native_cases=twins, threads=threads, chunk=len(twins), cancel=cancel)
-    healthy = run.acceleration[:, :, columns]
+    # The twin runs as long as the case; a record stored from the end of a longer context
+    # (the spec's ``context``) is compared over that record only.
+    healthy = run.acceleration[:, -measured.shape[1] :, columns]
     faulty = np.asarray(measured[todo], dtype=float)
     diff = faulty - healthy
     diff -= diff.mean(axis=1, keepdims=True)
