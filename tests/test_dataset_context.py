@@ -1,8 +1,9 @@
 """A spec's ``context``: each case simulated longer than its record, the record its last part.
 
 What the spec says (docs/dataset_format.md): the core runs ``context`` seconds after the
-settle; the stored record is the last ``duration``; the relative noise is set over the whole
-context; the labels are the stored record's. Each is checked against the same case simulated
+settle; the stored record is the last ``duration``, or starts where ``[random]
+record_start_s`` draws it; the relative noise is set over the whole context; the labels are
+the stored record's. Each is checked against the same case simulated
 over the whole context by a spec without ``context``, which is the reference: the core is
 deterministic, so the tail of that run is exactly what the context case must store.
 """
@@ -16,7 +17,7 @@ import pytest
 
 from antpoint.dataset.chunk import compute_chunk, integrate_chunk, prepare_chunk
 from antpoint.dataset.sampling import noise_rng
-from antpoint.dataset.spec import spec_from_toml, spec_to_toml
+from antpoint.dataset.spec import START_KEY, spec_from_toml, spec_to_toml
 from antpoint.dataset.visibility import LABEL
 from antpoint.errors import ConfigError
 from antpoint.physics.axis import axis_error
@@ -86,4 +87,43 @@ def test_a_spec_without_context_is_unchanged_and_the_key_round_trips():
 def test_a_context_shorter_than_the_record_is_refused():
     text = spec_to_toml(tiny_spec()).replace("duration = 0.01", "duration = 0.01\ncontext = 0.005")
     with pytest.raises(ConfigError, match="context: must be at least the record's duration"):
+        spec_from_toml(text, "bad")
+
+
+def test_a_drawn_start_stores_the_record_from_there_and_says_where():
+    spec = tiny_spec(
+        context=CONTEXT,
+        noise_snr_db=None,
+        random={**tiny_spec().random, START_KEY: (0.0, CONTEXT - RECORD)},
+    )
+    done = compute_chunk(spec, "S1", 0, 5, threads=1)
+    run = integrate_chunk(
+        prepare_chunk(tiny_spec(duration=CONTEXT, noise_snr_db=None), "S1", 0, 5), threads=1
+    )
+    n = round(RECORD * spec.fs)
+    columns = [DOF_NAMES.index(c) for c in spec.channels]
+    starts = np.rint(done.params[START_KEY] * spec.fs).astype(int)
+    assert len(set(starts.tolist())) > 1  # drawn per case, not one place for all
+    support = spec.machine["structure"]["support_distance"]
+    for j, s in enumerate(starts):
+        np.testing.assert_array_equal(
+            done.signals[j], run.acceleration[j, s : s + n][:, columns].astype(np.float32)
+        )
+        total = axis_error(run.displacement[j, s : s + n], support)[2]
+        assert done.labels["total_arcsec"][j] == float(total)
+
+
+@pytest.mark.parametrize(
+    "start, context, message",
+    [
+        ("[0.0, 0.03]", "context = 0.03", r"must lie in \[0, context - duration\] = \[0, 0.02\]"),
+        ("[-0.01, 0.01]", "context = 0.03", "must lie in"),
+        ("[0.0, 0.0]", None, "needs a context"),
+    ],
+)
+def test_a_start_outside_the_context_is_refused(start, context, message):
+    text = spec_to_toml(tiny_spec()).replace("[random]", f"[random]\n{START_KEY} = {start}")
+    if context:
+        text = text.replace("duration = 0.01", f"duration = 0.01\n{context}")
+    with pytest.raises(ConfigError, match=message):
         spec_from_toml(text, "bad")

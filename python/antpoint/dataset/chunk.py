@@ -19,9 +19,9 @@ import numpy as np
 
 from antpoint.build_identity import build_identity
 from antpoint.dataset.sampling import case_parameters, noise_rng
-from antpoint.dataset.spec import RANDOM_PARAMS, DatasetSpec, SubsetSpec
+from antpoint.dataset.spec import RANDOM_PARAMS, START_KEY, DatasetSpec, SubsetSpec
 from antpoint.dataset.visibility import LABELS as VISIBILITY_LABELS
-from antpoint.dataset.visibility import visibility_labels
+from antpoint.dataset.visibility import cut_records, visibility_labels
 from antpoint.physics.axis import axis_error
 from antpoint.physics.config import rederive, with_updates
 from antpoint.physics.simulate import DOF_NAMES, add_noise, native_case, simulate_batch
@@ -60,6 +60,16 @@ class ChunkResult:
 def record_samples(spec: DatasetSpec) -> int:
     """Samples of the record a case stores (the core rounds duration * fs half away from 0)."""
     return int(math.floor(spec.duration * spec.fs + 0.5))
+
+
+def record_starts(spec: DatasetSpec, params: dict[str, np.ndarray], cases: int) -> np.ndarray:
+    """(cases,) the sample at which each case's record starts in its context: drawn
+    (``[random] record_start_s``), or the context's last part."""
+    last = int(math.floor(spec.simulated_duration * spec.fs + 0.5)) - record_samples(spec)
+    if START_KEY not in params:
+        return np.full(cases, last, dtype=np.int64)
+    starts = np.rint(np.asarray(params[START_KEY], dtype=float) * spec.fs).astype(np.int64)
+    return np.clip(starts, 0, last)
 
 
 def base_config(spec: DatasetSpec) -> dict[str, Any]:
@@ -198,9 +208,16 @@ def integrate_chunk(
     # in the finishing stage that overlaps the next chunk's integration.
     t0 = time.perf_counter()
     columns = [DOF_NAMES.index(c) for c in prepared.spec.channels]
-    stored = slice(-record_samples(prepared.spec), None)  # the record of a longer context
+    spec = prepared.spec
+    starts = record_starts(spec, prepared.params, len(cases))  # the record of its context
     visibility = visibility_labels(
-        ran, acc[:, stored][:, :, columns], columns, status == STATUS_OK, threads, cancel
+        ran,
+        acc[:, :, columns],
+        columns,
+        status == STATUS_OK,
+        threads,
+        cancel,
+        record=(starts, record_samples(spec)),
     )
     prepared.timings["visibility"] = time.perf_counter() - t0
     return IntegratedChunk(prepared, disp, acc, status, step, retried, visibility)
@@ -216,17 +233,19 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
 
     t0 = time.perf_counter()
     support = p.base["structure"]["support_distance"]
-    stored = slice(-record_samples(spec), None)  # the record of a longer context
+    samples = record_samples(spec)
+    starts = record_starts(spec, p.params, n)  # the record of its context
     labels = {name: np.full(n, np.nan) for name in LABELS}
     if ok.any():  # a dropped case's NaN orbit has no axis error
-        for name, values in zip(AXIS_LABELS, axis_error(disp[ok][:, stored], support)):
+        orbits = cut_records(disp[ok], starts[ok], samples)
+        for name, values in zip(AXIS_LABELS, axis_error(orbits, support)):
             labels[name][ok] = values
     timings["axis_error"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     columns = [DOF_NAMES.index(c) for c in spec.channels]
     measured = acc[:, :, columns]
-    signals = np.full((n, record_samples(spec), len(columns)), np.nan, dtype=np.float32)
+    signals = np.full((n, samples, len(columns)), np.nan, dtype=np.float32)
     params = p.params
     for j in np.flatnonzero(ok):
         snr = params["noise_snr_db"][j] if "noise_snr_db" in params else spec.noise_snr_db
@@ -234,7 +253,7 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
         clean = measured[j]
         if snr is not None or floor:  # over the whole context: its power sets the noise
             clean = add_noise(clean, snr, noise_rng(spec, subset, p.start + int(j)), floor)
-        signals[j] = clean[stored]
+        signals[j] = clean[starts[j] : starts[j] + samples]
     timings["noise"] = time.perf_counter() - t0
 
     labels.update(run.visibility)

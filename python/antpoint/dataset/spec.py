@@ -81,6 +81,10 @@ SHORT_NAMES = {name: f"operation.{name}" for name in RANDOM_PARAMS}
 #: The noise of a record, fixed in the spec or drawn per case in ``[random]``.
 NOISE_KEYS = ("noise_snr_db", "noise_floor_g")
 
+#: Where in its ``context`` a case's record starts (s), drawn per case in ``[random]``;
+#: without it, the record is the context's last part.
+START_KEY = "record_start_s"
+
 TOP_KEYS = (
     "name",
     "description",
@@ -313,13 +317,14 @@ def _random(given: Any, noise_fixed: dict[str, float | None]) -> dict[str, tuple
     out: dict[str, tuple[float, float]] = {}
     for key, value in given.items():
         where = f"random.{key}"
-        if key in RANDOM_PARAMS or key in NOISE_KEYS:
+        if key in RANDOM_PARAMS or key in NOISE_KEYS or key == START_KEY:
             out[key] = _range(where, value)
             continue
         section, _, name = key.partition(".")
         if section not in schema or name not in schema[section]:
             raise ConfigError(
-                f"{where}: unknown key; expected {', '.join([*RANDOM_PARAMS, *NOISE_KEYS])} or a "
+                f"{where}: unknown key; expected "
+                f"{', '.join([*RANDOM_PARAMS, *NOISE_KEYS, START_KEY])} or a "
                 'numeric config key by its dotted name, e.g. "operation.speed_rpm"'
             )
         kind = schema[section][name][0]
@@ -471,6 +476,15 @@ def parse_spec(data: dict[str, Any], base_dir: Path | None = None) -> DatasetSpe
     if not 0.0 < train < 1.0:
         raise ConfigError(f"train_fraction: must lie strictly between 0 and 1, got {train}")
     random = _random(data.get("random", {}), {"noise_snr_db": noise, "noise_floor_g": floor})
+    if START_KEY in random:
+        lo, hi = random[START_KEY]
+        room = (duration if context is None else context) - duration
+        if context is None or lo < 0.0 or hi > room + 1e-12:
+            raise ConfigError(
+                f"random.{START_KEY}: the record's start within the context must lie in "
+                f"[0, context - duration] = [0, {room:g}] s (and needs a context), got "
+                f"[{lo:g}, {hi:g}]"
+            )
     _check_physical("random", random)
     subsets_raw = data["subsets"]
     if not isinstance(subsets_raw, dict) or not subsets_raw:

@@ -54,6 +54,13 @@ LABELS = (LABEL, WEAR_LABEL)
 FLOOR_DB = -200.0
 
 
+def cut_records(x: np.ndarray, starts: np.ndarray, samples: int) -> np.ndarray:
+    """(cases, context samples, ...) -> (cases, samples, ...): each case's stored record, the
+    ``samples`` from its start (the spec's ``context`` and ``record_start_s``)."""
+    index = np.asarray(starts)[:, None] + np.arange(samples)[None, :]
+    return x[np.arange(x.shape[0])[:, None], index]
+
+
 def twin_without_spall(case: NativeCase) -> NativeCase:
     """The same core case without its spalls (its wear, if any, kept)."""
     twin = copy.copy(case)  # the arrays are shared, not changed
@@ -77,11 +84,14 @@ def visibility_labels(
     ok: np.ndarray,
     threads: int | None = None,
     cancel: Event | None = None,
+    record: tuple[np.ndarray, int] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Both labels of the given cases (NaN where a case did not run): see the module."""
+    """Both labels of the given cases (NaN where a case did not run): see the module.
+    ``record`` (each case's start sample, the record's length): the part of a longer
+    simulated context that the case stores, compared alone (the spec's ``context``)."""
     depth = np.array([wear_depth_um(c) for c in cases], dtype=float)
     depth[~np.asarray(ok, dtype=bool)] = np.nan
-    visible = fault_visibility_db(cases, measured, columns, ok, threads, cancel)
+    visible = fault_visibility_db(cases, measured, columns, ok, threads, cancel, record)
     return {LABEL: visible, WEAR_LABEL: depth}
 
 
@@ -92,6 +102,7 @@ def fault_visibility_db(
     ok: np.ndarray,
     threads: int | None = None,
     cancel: Event | None = None,
+    record: tuple[np.ndarray, int] | None = None,
 ) -> np.ndarray:
     """The label of each case (NaN where the case or its twin did not run).
 
@@ -106,10 +117,12 @@ def fault_visibility_db(
         return out
     twins = [twin_without_spall(cases[i]) for i in todo]
     run = simulate_batch([], native_cases=twins, threads=threads, chunk=len(twins), cancel=cancel)
-    # The twin runs as long as the case; a record stored from the end of a longer context
-    # (the spec's ``context``) is compared over that record only.
-    healthy = run.acceleration[:, -measured.shape[1] :, columns]
+    healthy = run.acceleration[:, :, columns]
     faulty = np.asarray(measured[todo], dtype=float)
+    if record is not None:  # the twin ran the whole context: compare the stored part only
+        starts, samples = record
+        healthy = cut_records(healthy, np.asarray(starts)[todo], samples)
+        faulty = cut_records(faulty, np.asarray(starts)[todo], samples)
     diff = faulty - healthy
     diff -= diff.mean(axis=1, keepdims=True)
     healthy = healthy - healthy.mean(axis=1, keepdims=True)
