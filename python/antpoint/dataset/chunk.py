@@ -207,8 +207,8 @@ def integrate_chunk(
     # The spall-free twins are core work too: they run here, on the integration threads, not
     # in the finishing stage that overlaps the next chunk's integration.
     t0 = time.perf_counter()
-    columns = [DOF_NAMES.index(c) for c in prepared.spec.channels]
     spec = prepared.spec
+    columns = [DOF_NAMES.index(c) for c in spec.channels]
     starts = record_starts(spec, prepared.params, len(cases))  # the record of its context
     visibility = visibility_labels(
         ran,
