@@ -158,7 +158,8 @@ def _inside_paper(t: DatasetSpec) -> bool:
     )
 
 
-def _build(spec: DatasetSpec, path: Path, threads: int) -> Path:
+def build_once(spec: DatasetSpec, path: Path, threads: int) -> Path:
+    """The dataset at ``path``, built there first unless it exists (the --workdir reuse)."""
     if path.exists():
         return path
     t0 = time.perf_counter()
@@ -302,11 +303,11 @@ def main() -> None:
     for k, sh in enumerate(chosen):
         spec = with_seed(scaled(sh.make(paper), shift_scale), SHIFT_SEED + k)
         path = work / f"shift_{sh.key}_s{shift_scale:g}.h5"
-        shifted[sh.key] = _build(spec, path, args.build_threads)
+        shifted[sh.key] = build_once(spec, path, args.build_threads)
 
     for name in args.train.split(","):
         spec = scaled(load_spec(name), args.scale)
-        data_path = _build(spec, work / f"train_{name}_s{args.scale:g}.h5", args.build_threads)
+        data_path = build_once(spec, work / f"train_{name}_s{args.scale:g}.h5", args.build_threads)
         options = TRAIN_OPTIONS.get(name, {})
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         model_path = work / f"model_{name}_s{args.scale:g}_e{args.epochs}{tag}.pt"

@@ -29,12 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
+from antpoint.dataset import load_spec, scaled, with_seed
 from antpoint.jsonsafe import dumps
 from antpoint.ml.checkpoint import load_model
 from antpoint.ml.data import load_dataset
+from antpoint.ml.evaluate import recall_and_matrix
 from antpoint.ml.kinds import AMBIGUOUS, kind_labels
 from antpoint.ml.predict import predict_record
+from bench_generalisation import build_once
 
 #: Added to the spec's seed, so that no record was trained on.
 SEED_OFFSET = 7_000_000
@@ -43,12 +45,7 @@ SEED_OFFSET = 7_000_000
 def build(spec_name: str, duration: float, scale: float, threads: int, workdir: Path) -> Path:
     spec = scaled(load_spec(spec_name), scale)
     spec = with_seed(dataclasses.replace(spec, duration=duration), spec.seed + SEED_OFFSET)
-    path = workdir / f"{spec_name}_{duration * 1000:g}ms_s{scale:g}.h5"
-    if not path.exists():
-        start = time.perf_counter()
-        build_dataset(spec, path, threads=threads)
-        print(f"built {path.name} in {time.perf_counter() - start:.0f} s", flush=True)
-    return path
+    return build_once(spec, workdir / f"{spec_name}_{duration * 1000:g}ms_s{scale:g}.h5", threads)
 
 
 def record_kinds(model, path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -67,20 +64,16 @@ def record_kinds(model, path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 def summary(classes, truth, predicted, windows: int) -> dict:
     clear = truth != AMBIGUOUS
-    k = len(classes)
-    matrix = np.zeros((k, k), dtype=np.int64)
-    np.add.at(matrix, (truth[clear], predicted[clear]), 1)
-    shown = matrix.sum(axis=1)
+    recall, matrix = recall_and_matrix(classes, truth[clear], predicted[clear])
+    shown = np.sum(matrix, axis=1)
     return {
         "windows": windows,
         "records": int(truth.size),
         "clear": int(clear.sum()),
         "accuracy": float(np.trace(matrix) / max(clear.sum(), 1)),
-        "recall": {
-            c: (float(matrix[i, i] / shown[i]) if shown[i] else None) for i, c in enumerate(classes)
-        },
+        "recall": recall,
         "shown": {c: int(shown[i]) for i, c in enumerate(classes)},
-        "confusion_matrix": matrix.tolist(),
+        "confusion_matrix": matrix,
     }
 
 

@@ -57,15 +57,19 @@ class ChunkResult:
     build: str = ""  # antpoint.build_identity of the process that computed it
 
 
+def _samples(seconds: float, fs: float) -> int:
+    return int(math.floor(seconds * fs + 0.5))  # as the core rounds: half away from zero
+
+
 def record_samples(spec: DatasetSpec) -> int:
-    """Samples of the record a case stores (the core rounds duration * fs half away from 0)."""
-    return int(math.floor(spec.duration * spec.fs + 0.5))
+    """Samples of the record a case stores."""
+    return _samples(spec.duration, spec.fs)
 
 
 def record_starts(spec: DatasetSpec, params: dict[str, np.ndarray], cases: int) -> np.ndarray:
     """(cases,) the sample at which each case's record starts in its context: drawn
     (``[random] record_start_s``), or the context's last part."""
-    last = int(math.floor(spec.simulated_duration * spec.fs + 0.5)) - record_samples(spec)
+    last = _samples(spec.simulated_duration, spec.fs) - record_samples(spec)
     if START_KEY not in params:
         return np.full(cases, last, dtype=np.int64)
     starts = np.rint(np.asarray(params[START_KEY], dtype=float) * spec.fs).astype(np.int64)

@@ -478,12 +478,13 @@ def parse_spec(data: dict[str, Any], base_dir: Path | None = None) -> DatasetSpe
     random = _random(data.get("random", {}), {"noise_snr_db": noise, "noise_floor_g": floor})
     if START_KEY in random:
         lo, hi = random[START_KEY]
-        room = (duration if context is None else context) - duration
-        if context is None or lo < 0.0 or hi > room + 1e-12:
+        if context is None:
+            raise ConfigError(f"random.{START_KEY}: the record's start needs a context")
+        room = context - duration
+        if lo < 0.0 or hi > room + 1e-12:
             raise ConfigError(
                 f"random.{START_KEY}: the record's start within the context must lie in "
-                f"[0, context - duration] = [0, {room:g}] s (and needs a context), got "
-                f"[{lo:g}, {hi:g}]"
+                f"[0, context - duration] = [0, {room:g}] s, got [{lo:g}, {hi:g}]"
             )
     _check_physical("random", random)
     subsets_raw = data["subsets"]

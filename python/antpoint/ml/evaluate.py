@@ -246,9 +246,11 @@ def classify(
     return result
 
 
-def _recall_and_matrix(
+def recall_and_matrix(
     classes: tuple[str, ...], true: np.ndarray, pred: np.ndarray
 ) -> tuple[dict[str, float | None], list[list[int]]]:
+    """Recall per class (None where a class has no case) and the confusion matrix, rows the
+    true class and columns the predicted one, of kind indices ``true`` and ``pred``."""
     k = len(classes)
     matrix = np.zeros((k, k), dtype=np.int64)
     np.add.at(matrix, (true, pred), 1)
@@ -267,7 +269,7 @@ def classification_metrics(c: Classification) -> tuple[dict, dict[str, dict]]:
     true = np.concatenate([s.true_kind for s in c.subsets.values()])
     pred = np.concatenate([s.pred_kind for s in c.subsets.values()])
     known = true >= 0
-    recall, matrix = _recall_and_matrix(c.classes, true[known], pred[known])
+    recall, matrix = recall_and_matrix(c.classes, true[known], pred[known])
     ambiguous = np.bincount(pred[~known], minlength=len(c.classes))
 
     def width_rmse(subs) -> float | None:
