@@ -8,7 +8,7 @@ paper's case counts; every case of a shifted dataset is scored, none was trained
 
 * ``paper, another seed``: no shift (the reference);
 * SNR 30, 10 and 0 dB instead of 20; an absolute accelerometer floor of 50 ug on top of 20 dB;
-* shaft speed -30, -20, -10, +10, +20, +30 % of the preset's 300 r/min;
+* shaft speed -30, -25, -20, -10, +10, +20, +25, +30 % of the preset's 300 r/min;
 * outer race spalls in the upper half (0-180 deg), outside every training range (S2 only);
 * the right bearing's channels read as the left's (the fault stays in the left bearing).
 
@@ -28,7 +28,7 @@ Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scal
      [--shifts a,b] [--no-per-subset]
      [--json out.json] [--markdown out.md]
 
-The full-size run (``--scale 1``) builds 34,000 + 32,000 training cases and 13 shifted datasets;
+The full-size run (``--scale 1``) builds 68,000 + 32,000 training cases and 15 shifted datasets;
 docs/learning.md gives its figures and at which scale each was measured.
 """
 
@@ -73,6 +73,8 @@ class Shift:
     make: Callable[[DatasetSpec], DatasetSpec]
     #: Whether a training spec covers the shift.
     inside: Callable[[DatasetSpec], bool]
+    #: Added to the shift seed: fixed per shift, so that adding a shift rebuilds no other.
+    seed_offset: int
 
 
 def _range(spec: DatasetSpec, key: str, default: float | None) -> tuple[float, float] | None:
@@ -107,46 +109,58 @@ def _upper_half(s: DatasetSpec) -> DatasetSpec:
 
 
 def shifts() -> list[Shift]:
-    out = [
-        Shift("seed", "paper, another seed", lambda s: s, lambda t: _inside_paper(t)),
-        *(
-            Shift(
-                f"snr{db:g}",
-                f"SNR {db:g} dB",
-                _snr(db),
-                lambda t, db=db: _covers(t, "noise_snr_db", db) and _covers(t, "noise_floor_g", 0),
-            )
-            for db in (30.0, 10.0, 0.0)
-        ),
+    snr = [
+        Shift(
+            f"snr{db:g}",
+            f"SNR {db:g} dB",
+            _snr(db),
+            lambda t, db=db: _covers(t, "noise_snr_db", db) and _covers(t, "noise_floor_g", 0),
+            k,
+        )
+        for k, db in ((1, 30.0), (2, 10.0), (3, 0.0))
+    ]
+    # Offsets 5-10 were the +-10/20/30 % speeds before the +-25 % ones (13, 14) came in.
+    speed = [
+        Shift(
+            f"speed{pct:+d}",
+            f"speed {pct:+d} % ({PRESET_RPM * (1 + pct / 100):g} r/min)",
+            _speed(PRESET_RPM * (1 + pct / 100)),
+            lambda t, rpm=PRESET_RPM * (1 + pct / 100): (
+                _covers(t, "operation.speed_rpm", rpm, PRESET_RPM) and _inside_paper(t)
+            ),
+            k,
+        )
+        for k, pct in (
+            (5, -30),
+            (13, -25),
+            (6, -20),
+            (7, -10),
+            (8, 10),
+            (9, 20),
+            (14, 25),
+            (10, 30),
+        )
+    ]
+    return [
+        Shift("seed", "paper, another seed", lambda s: s, lambda t: _inside_paper(t), 0),
+        *snr,
         Shift(
             "floor",
             f"SNR 20 dB + floor {FLOOR_G * 1e6:g} ug",
             lambda s: dataclasses.replace(s, noise_floor_g=FLOOR_G),
             lambda t: _covers(t, "noise_snr_db", 20.0) and _covers(t, "noise_floor_g", FLOOR_G),
+            4,
         ),
-    ]
-    for pct in (-30, -20, -10, 10, 20, 30):
-        rpm = PRESET_RPM * (1 + pct / 100)
-        out.append(
-            Shift(
-                f"speed{pct:+d}",
-                f"speed {pct:+d} % ({rpm:g} r/min)",
-                _speed(rpm),
-                lambda t, rpm=rpm: (
-                    _covers(t, "operation.speed_rpm", rpm, PRESET_RPM) and _inside_paper(t)
-                ),
-            )
-        )
-    out += [
-        Shift("upper", "outer spall at 0-180 deg (S2)", _upper_half, lambda t: False),
+        *speed,
+        Shift("upper", "outer spall at 0-180 deg (S2)", _upper_half, lambda t: False, 11),
         Shift(
             "right",
             "the right bearing's channels",
             lambda s: dataclasses.replace(s, channels=RIGHT),
             lambda t: False,
+            12,
         ),
     ]
-    return out
 
 
 def _inside_paper(t: DatasetSpec) -> bool:
@@ -300,8 +314,8 @@ def main() -> None:
     t_all = time.perf_counter()
 
     shifted: dict[str, Path] = {}
-    for k, sh in enumerate(chosen):
-        spec = with_seed(scaled(sh.make(paper), shift_scale), SHIFT_SEED + k)
+    for sh in chosen:
+        spec = with_seed(scaled(sh.make(paper), shift_scale), SHIFT_SEED + sh.seed_offset)
         path = work / f"shift_{sh.key}_s{shift_scale:g}.h5"
         shifted[sh.key] = build_once(spec, path, args.build_threads)
 

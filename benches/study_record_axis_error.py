@@ -139,11 +139,12 @@ def main() -> None:
             raise SystemExit(f"{name}: another window or channels than the first model")
     wanted = [k for k in args.shifts.split(",") if k]
     rows: dict[str, dict] = {}
-    for i, shift in enumerate(shifts()):
+    for shift in shifts():
         if wanted and shift.key not in wanted:
             continue
         spec = shift.make(scaled(load_spec("paper"), args.scale))
-        spec = with_seed(dataclasses.replace(spec, duration=args.duration), SEED + i)
+        spec = dataclasses.replace(spec, duration=args.duration)
+        spec = with_seed(spec, SEED + shift.seed_offset)
         if tuple(spec.channels) != tuple(first.spec.channels):
             print(f"{shift.text}: the models read other channels; skipped")
             continue
