@@ -74,11 +74,11 @@ def test_paper_robust_is_a_builtin_spec_the_core_accepts(tmp_path):
         low, high = spec.random[key]
         assert low < high, key
     check_against_core(spec)
-    small = scaled(spec, 0.0005)  # 1 + 4 + 4 + 8 cases
+    small = scaled(spec, 0.00025)  # 1 + 4 + 4 + 8 cases
     build_dataset(small, tmp_path / "robust.h5", threads=1)
     with h5py.File(tmp_path / "robust.h5", "r") as h5:
         assert (h5["S0/labels/wear_depth_um"][:] == 0).all()
         speeds = h5["S3/params/operation.speed_rpm"][:]
-        assert ((speeds >= 240) & (speeds <= 360)).all() and np.ptp(speeds) > 0
+        assert ((speeds >= 225) & (speeds <= 375)).all() and np.ptp(speeds) > 0
         floors = h5["S1/params/noise_floor_g"][:]
         assert ((floors >= 0) & (floors <= 5e-5)).all()

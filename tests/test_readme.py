@@ -30,10 +30,10 @@ NOT_RUN = {
         "the full 32,000-case build: benches/bench_dataset.py measures it (docs/speed.md)"
     ),
     "antpoint dataset build --spec paper-robust --out robust.h5": (
-        "the full 34,000-case robust build: benches/bench_generalisation.py runs it"
+        "the full 68,000-case robust build: benches/bench_generalisation.py runs it"
     ),
     "antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts": (
-        "six minutes on the full robust build above; tests/test_ml_experts.py trains with "
+        "twelve minutes on the full robust build above; tests/test_ml_experts.py trains with "
         "--experts on the command line"
     ),
     "antpoint dataset build --spec paper --out big.h5 --executor dask "
