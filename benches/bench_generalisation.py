@@ -108,6 +108,17 @@ def _upper_half(s: DatasetSpec) -> DatasetSpec:
     return dataclasses.replace(s, subsets=(dataclasses.replace(s2, ranges=ranges),))
 
 
+def _speed_shift(pct: int, seed_offset: int) -> Shift:
+    rpm = PRESET_RPM * (1 + pct / 100)
+    return Shift(
+        f"speed{pct:+d}",
+        f"speed {pct:+d} % ({rpm:g} r/min)",
+        _speed(rpm),
+        lambda t: _covers(t, "operation.speed_rpm", rpm, PRESET_RPM) and _inside_paper(t),
+        seed_offset,
+    )
+
+
 def shifts() -> list[Shift]:
     snr = [
         Shift(
@@ -121,15 +132,7 @@ def shifts() -> list[Shift]:
     ]
     # Offsets 5-10 were the +-10/20/30 % speeds before the +-25 % ones (13, 14) came in.
     speed = [
-        Shift(
-            f"speed{pct:+d}",
-            f"speed {pct:+d} % ({PRESET_RPM * (1 + pct / 100):g} r/min)",
-            _speed(PRESET_RPM * (1 + pct / 100)),
-            lambda t, rpm=PRESET_RPM * (1 + pct / 100): (
-                _covers(t, "operation.speed_rpm", rpm, PRESET_RPM) and _inside_paper(t)
-            ),
-            k,
-        )
+        _speed_shift(pct, k)
         for k, pct in (
             (5, -30),
             (13, -25),

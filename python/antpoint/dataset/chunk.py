@@ -154,6 +154,8 @@ class PreparedChunk:
     base: dict[str, Any]
     cases: list[NativeCase]
     params: dict[str, np.ndarray]
+    #: (cases,) where each case's stored record starts in its simulated context (samples).
+    starts: np.ndarray
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -177,8 +179,9 @@ def prepare_chunk(spec: DatasetSpec, subset_name: str, start: int, stop: int) ->
     subset = spec.subset(subset_name)
     base = base_config(spec)
     cases, params = native_cases(spec, subset, np.arange(start, stop), base)
+    starts = record_starts(spec, params, stop - start)
     timings = {"setup": time.perf_counter() - t0}
-    return PreparedChunk(spec, subset, start, stop, base, cases, params, timings)
+    return PreparedChunk(spec, subset, start, stop, base, cases, params, starts, timings)
 
 
 def integrate_chunk(
@@ -213,7 +216,6 @@ def integrate_chunk(
     t0 = time.perf_counter()
     spec = prepared.spec
     columns = [DOF_NAMES.index(c) for c in spec.channels]
-    starts = record_starts(spec, prepared.params, len(cases))  # the record of its context
     visibility = visibility_labels(
         ran,
         acc[:, :, columns],
@@ -221,7 +223,7 @@ def integrate_chunk(
         status == STATUS_OK,
         threads,
         cancel,
-        record=(starts, record_samples(spec)),
+        record=(prepared.starts, record_samples(spec)),
     )
     prepared.timings["visibility"] = time.perf_counter() - t0
     return IntegratedChunk(prepared, disp, acc, status, step, retried, visibility)
@@ -238,10 +240,9 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
     t0 = time.perf_counter()
     support = p.base["structure"]["support_distance"]
     samples = record_samples(spec)
-    starts = record_starts(spec, p.params, n)  # the record of its context
     labels = {name: np.full(n, np.nan) for name in LABELS}
     if ok.any():  # a dropped case's NaN orbit has no axis error
-        orbits = cut_records(disp[ok], starts[ok], samples)
+        orbits = cut_records(disp[ok], p.starts[ok], samples)
         for name, values in zip(AXIS_LABELS, axis_error(orbits, support)):
             labels[name][ok] = values
     timings["axis_error"] = time.perf_counter() - t0
@@ -257,7 +258,7 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
         clean = measured[j]
         if snr is not None or floor:  # over the whole context: its power sets the noise
             clean = add_noise(clean, snr, noise_rng(spec, subset, p.start + int(j)), floor)
-        signals[j] = clean[starts[j] : starts[j] + samples]
+        signals[j] = clean[p.starts[j] : p.starts[j] + samples]
     timings["noise"] = time.perf_counter() - t0
 
     labels.update(run.visibility)
