@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import math
 import time
@@ -46,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
-from antpoint.dataset.spec import DatasetSpec
+from antpoint.dataset.spec import DatasetSpec, spec_to_toml
 from antpoint.ml.data import Dataset, load_dataset, subset_names
 from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, _flat, fit_baseline, r2, rmse
 from antpoint.ml.inputs import build_inputs
@@ -128,7 +129,7 @@ def shifts() -> list[Shift]:
             lambda t, db=db: _covers(t, "noise_snr_db", db) and _covers(t, "noise_floor_g", 0),
             k,
         )
-        for k, db in ((1, 30.0), (2, 10.0), (3, 0.0))
+        for k, db in ((15, 40.0), (1, 30.0), (2, 10.0), (3, 0.0))
     ]
     # Offsets 5-10 were the +-10/20/30 % speeds before the +-25 % ones (13, 14) came in.
     speed = [
@@ -154,6 +155,15 @@ def shifts() -> list[Shift]:
             lambda t: _covers(t, "noise_snr_db", 20.0) and _covers(t, "noise_floor_g", FLOOR_G),
             4,
         ),
+        # A real accelerometer's noise is its floor: it does not grow with the vibration. No
+        # spec here draws a record without relative noise, so this one is outside them all.
+        Shift(
+            "floor-only",
+            f"floor {FLOOR_G * 1e6:g} ug, no relative noise",
+            lambda s: dataclasses.replace(s, noise_snr_db=None, noise_floor_g=FLOOR_G),
+            lambda t: False,
+            16,
+        ),
         *speed,
         Shift("upper", "outer spall at 0-180 deg (S2)", _upper_half, lambda t: False, 11),
         Shift(
@@ -175,9 +185,27 @@ def _inside_paper(t: DatasetSpec) -> bool:
     )
 
 
+def spec_digest(spec: DatasetSpec) -> str:
+    """A short fingerprint of a spec. A model's file name carries its training spec's, so that
+    a changed spec trains a new model instead of reusing the old one from --workdir."""
+    return hashlib.sha256(spec_to_toml(spec).encode()).hexdigest()[:10]
+
+
 def build_once(spec: DatasetSpec, path: Path, threads: int) -> Path:
-    """The dataset at ``path``, built there first unless it exists (the --workdir reuse)."""
+    """The dataset at ``path``, built there first unless it exists (the --workdir reuse).
+
+    A file there built from another spec (a built-in spec changed since, or another scale's
+    counts under the same name) is refused rather than scored as if it were this one."""
     if path.exists():
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            stored = f.attrs.get("spec")
+        if stored != spec_to_toml(spec):
+            raise SystemExit(
+                f"{path}: built from another spec than this run's {spec.name!r}; delete it, or "
+                "give another --workdir"
+            )
         return path
     t0 = time.perf_counter()
     build_dataset(spec, path, threads=threads)
@@ -327,7 +355,8 @@ def main() -> None:
         data_path = build_once(spec, work / f"train_{name}_s{args.scale:g}.h5", args.build_threads)
         options = TRAIN_OPTIONS.get(name, {})
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
-        model_path = work / f"model_{name}_s{args.scale:g}_e{args.epochs}{tag}.pt"
+        digest = spec_digest(spec)
+        model_path = work / f"model_{name}_s{args.scale:g}_{digest}_e{args.epochs}{tag}.pt"
         data = load_dataset(data_path)
         config = TrainConfig(
             epochs=args.epochs,
