@@ -7,7 +7,8 @@ datasets built like ``paper`` but shifted, each with its own seed (``--shift-sca
 paper's case counts; every case of a shifted dataset is scored, none was trained on):
 
 * ``paper, another seed``: no shift (the reference);
-* SNR 30, 10 and 0 dB instead of 20; an absolute accelerometer floor of 50 ug on top of 20 dB;
+* SNR 40, 30, 10 and 0 dB instead of 20; an absolute accelerometer floor of 50 ug on top of
+  20 dB, and alone (no noise relative to the signal, outside every spec);
 * shaft speed -30, -25, -20, -10, +10, +20, +25, +30 % of the preset's 300 r/min;
 * outer race spalls in the upper half (0-180 deg), outside every training range (S2 only);
 * the right bearing's channels read as the left's (the fault stays in the left bearing).
@@ -28,7 +29,7 @@ Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scal
      [--shifts a,b] [--no-per-subset]
      [--json out.json] [--markdown out.md]
 
-The full-size run (``--scale 1``) builds 68,000 + 32,000 training cases and 15 shifted datasets;
+The full-size run (``--scale 1``) builds 68,000 + 32,000 training cases and 17 shifted datasets;
 docs/learning.md gives its figures and at which scale each was measured.
 """
 
