@@ -195,18 +195,19 @@ def spec_digest(spec: DatasetSpec) -> str:
 def build_once(spec: DatasetSpec, path: Path, threads: int) -> Path:
     """The dataset at ``path``, built there first unless it exists (the --workdir reuse).
 
-    A file there built from another spec (a built-in spec changed since, or another scale's
-    counts under the same name) is refused rather than scored as if it were this one."""
+    A file there built from another spec (a built-in spec changed since) or by another
+    antpoint is refused rather than scored as if it were this one."""
     if path.exists():
         import h5py
 
-        with h5py.File(path, "r") as f:
-            stored = f.attrs.get("spec")
-        if stored != spec_to_toml(spec):
-            raise SystemExit(
-                f"{path}: built from another spec than this run's {spec.name!r}; delete it, or "
-                "give another --workdir"
-            )
+        from antpoint.dataset.build import check_same_spec
+        from antpoint.errors import DatasetError
+
+        try:
+            with h5py.File(path, "r") as f:
+                check_same_spec(f, path, spec)
+        except DatasetError as exc:
+            raise SystemExit(f"--workdir holds a dataset this run cannot reuse: {exc}") from None
         return path
     t0 = time.perf_counter()
     build_dataset(spec, path, threads=threads)

@@ -92,7 +92,7 @@ def test_a_dataset_in_the_workdir_is_reused_for_its_own_spec(bench, tmp_path):
 def test_a_dataset_in_the_workdir_built_from_another_spec_is_refused(bench, tmp_path):
     path = tmp_path / "train.h5"
     build_dataset(_tiny(1), path, threads=1)
-    with pytest.raises(SystemExit, match="built from another spec"):
+    with pytest.raises(SystemExit, match="built from a different spec"):
         bench.build_once(_tiny(2), path, threads=1)
 
 

@@ -33,7 +33,7 @@ NOT_RUN = {
         "the full 68,000-case robust build: benches/bench_generalisation.py runs it"
     ),
     "antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts": (
-        "twelve minutes on the full robust build above; tests/test_ml_experts.py trains with "
+        "thirteen minutes on the full robust build above; tests/test_ml_experts.py trains with "
         "--experts on the command line"
     ),
     "antpoint dataset build --spec paper --out big.h5 --executor dask "
