@@ -71,7 +71,8 @@ def test_the_checkpoint_carries_what_predict_and_the_user_need(trained_model):
     )
     # Issue 13's sections: the calibrated interval and the out-of-distribution detector.
     assert set(h["extensions"]) == {"calibration", "ood"}
-    assert h["extensions"]["ood"]["method"] == "knn+level"
+    assert h["extensions"]["ood"]["method"] == "knn+level+flatness"
+    assert 0 < h["extensions"]["ood"]["noise_threshold_flatness"] < 1
     with zipfile.ZipFile(path) as z:  # everything an array, nothing pickled
         names = z.namelist()
     assert "header.json" in names and all(n.endswith(".npy") for n in names if n != "header.json")

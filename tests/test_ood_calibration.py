@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,10 +13,16 @@ import pytest
 from antpoint.ml.calibration import Calibration, coverage, fit_calibration
 from antpoint.ml.data import carve_calibration, carve_validation
 from antpoint.ml.ood import (
+    NOISE_RECORD_FRACTION,
     RECORD_FRACTION,
+    WindowDetector,
+    WindowVerdict,
+    describe,
     fit_detector,
+    noise_warning,
     record_out_of_distribution,
     spectral_check,
+    spectral_flatness,
     spectral_minimum_s,
 )
 
@@ -51,13 +58,91 @@ def test_the_detector_threshold_and_its_measured_rate():
     ref = np.abs(rng.normal(1.0, 0.2, size=(600, 7, 1, 10)))
     held = np.abs(rng.normal(1.0, 0.2, size=(400, 7, 1, 10)))
     det = fit_detector(ref, held)
-    unlike, level, _ = det.flags(np.abs(rng.normal(1.0, 0.2, size=(2000, 7, 1, 10))))
-    assert (unlike | level).mean() < 0.03
+    windows = np.zeros((2000, 200, 1))  # a detector without the noise test never reads them
+    v = det.verdict(np.abs(rng.normal(1.0, 0.2, size=(2000, 7, 1, 10))), windows)
+    assert v.method == "knn+level" and v.noise is None
+    assert v.flagged.mean() < 0.03
     assert det.info["window_false_alarm"] < 0.03 and det.info["n_reference"] == 600
     loud = np.abs(rng.normal(1.0, 0.2, size=(200, 7, 1, 10)))
     loud[..., 0] *= 9.80665  # only the level changes: the ratio features are the same
-    unlike, level, offset = det.flags(loud)
-    assert level.mean() > 0.9 and np.median(offset) == pytest.approx(math.log10(9.80665), 0.1)
+    v = det.verdict(loud, windows[:200])
+    assert v.level is not None and v.level_offset is not None
+    assert v.level.mean() > 0.9
+    assert np.median(v.level_offset) == pytest.approx(math.log10(9.80665), 0.1)
+
+
+def _rings(n: int, rng, noise) -> np.ndarray:
+    """(n, 200, 2) windows of a decaying 2.5 kHz ring struck every 5 ms at random phase, with
+    white noise of this RMS (one figure, or one per window) against a ring of amplitude 1."""
+    out = np.empty((n, 200, 2))
+    rms = np.broadcast_to(noise, (n,))
+    for i in range(n):
+        x = np.zeros(200)
+        for start in range(int(rng.integers(50)), 200, 50):
+            t = np.arange(200 - start)
+            x[start:] += np.exp(-t / 12.0) * np.sin(2 * np.pi * 0.25 * t)
+        out[i] = x[:, None] + rms[i] * rng.normal(size=(200, 2))
+    return out
+
+
+def test_spectral_flatness_is_that_of_noise_for_noise_and_low_for_a_machine():
+    rng = np.random.default_rng(3)
+    white = spectral_flatness(rng.normal(size=(2000, 200, 1)))
+    assert np.mean(white) == pytest.approx(math.exp(-np.euler_gamma), abs=0.01)
+    struck = spectral_flatness(_rings(200, rng, noise=0.01))
+    assert np.median(struck) < 0.05
+    # The smallest over the channels: one clean channel is enough to show the vibration.
+    ring = _rings(50, rng, 0.01)[..., :1]
+    both = np.concatenate([rng.normal(size=(50, 200, 1)), ring], 2)
+    assert np.allclose(spectral_flatness(both), spectral_flatness(ring))
+    # A silent channel is no evidence of noise; a constant offset is not either.
+    assert (spectral_flatness(np.full((3, 200, 1), 2.0)) == 0).all()
+
+
+def test_the_noise_test_flags_windows_buried_in_noise_at_its_measured_rate():
+    rng = np.random.default_rng(5)
+    ref = np.abs(rng.normal(1.0, 0.2, size=(600, 7, 2, 10)))
+    held_windows = _rings(400, rng, noise=rng.uniform(0.0, 0.1, 400))
+    held = np.abs(rng.normal(1.0, 0.2, size=(400, 7, 2, 10)))
+    det = fit_detector(ref, held, heldout_flatness=spectral_flatness(held_windows))
+    assert det.method == "knn+level+flatness" and det.noise_threshold is not None
+    held_flatness = spectral_flatness(held_windows)
+    assert det.noise_threshold == pytest.approx(np.quantile(held_flatness, 0.9975), rel=0.1)
+    assert det.info["noise_false_alarm"] < 0.02
+    features = np.abs(rng.normal(1.0, 0.2, size=(300, 7, 2, 10)))
+    like = det.verdict(features, _rings(300, rng, noise=rng.uniform(0.0, 0.1, 300)))
+    buried = det.verdict(features, _rings(300, rng, noise=10.0))  # about 30 dB under the rings
+    assert like.noise is not None and buried.noise is not None
+    assert like.noise.mean() < 0.02
+    assert buried.noise.mean() > 0.95
+    # Counted apart from the first two tests, with a share of its own in the record rule.
+    assert np.array_equal(buried.flagged, like.flagged)  # the same features, the same flags
+    assert record_out_of_distribution(buried.flagged, buried.noise)
+    assert any("mostly noise" in r for r in describe(buried))
+    assert noise_warning(buried) is None  # the verdict says it: no warning besides
+    assert noise_warning(like) is None
+    # Stored and read back: the checkpoint's header carries the threshold.
+    header, arrays = det.to_extension()
+    assert header["version"] == 2 and header["noise_threshold_flatness"] == det.noise_threshold
+    back = WindowDetector.from_model(SimpleNamespace(extensions={"ood": header}, arrays=arrays))
+    assert back is not None and back.noise_threshold == det.noise_threshold
+
+
+def test_a_version_1_detector_loads_without_the_noise_test():
+    rng = np.random.default_rng(6)
+    det = fit_detector(
+        np.abs(rng.normal(1.0, 0.2, size=(100, 7, 1, 10))),
+        np.abs(rng.normal(1.0, 0.2, size=(100, 7, 1, 10))),
+        heldout_flatness=rng.uniform(0, 0.1, 100),
+    )
+    header, arrays = det.to_extension()
+    header["version"] = 1
+    del header["noise_threshold_flatness"]
+    old = WindowDetector.from_model(SimpleNamespace(extensions={"ood": header}, arrays=arrays))
+    assert old is not None and old.noise_threshold is None and old.method == "knn+level"
+    header["version"] = 3  # a later format this version cannot read: the box check instead
+    later = SimpleNamespace(extensions={"ood": header}, arrays=arrays)
+    assert WindowDetector.from_model(later) is None
 
 
 def test_the_record_rule():
@@ -65,6 +150,22 @@ def test_the_record_rule():
     assert record_out_of_distribution(np.array([True] * 3 + [False] * 7))
     assert record_out_of_distribution(np.array([True]))
     assert RECORD_FRACTION == 0.25
+    # Windows buried in noise count on their own, from more than 90 % of the record.
+    clean = np.zeros(20, dtype=bool)
+    assert not record_out_of_distribution(clean, np.array([True] * 18 + [False] * 2))
+    assert record_out_of_distribution(clean, np.array([True] * 19 + [False]))
+    assert NOISE_RECORD_FRACTION == 0.9
+
+
+def test_a_record_with_most_of_its_windows_buried_is_warned_not_refused():
+    """An intermittent fault's quiet stretches under noise set by its strikes."""
+    buried = np.array([True] * 10 + [False] * 2)
+    verdict = WindowVerdict(np.zeros(12, dtype=bool), [], "knn+level+flatness", noise=buried)
+    assert not record_out_of_distribution(verdict.flagged, verdict.noise)
+    assert "10 of 12 window(s) are mostly noise" in str(noise_warning(verdict))
+    few = WindowVerdict(verdict.flagged, [], "knn+level+flatness", noise=~buried & buried)
+    assert noise_warning(few) is None
+    assert noise_warning(WindowVerdict(verdict.flagged, [], "knn+level")) is None  # version 1
 
 
 MACHINE = {
@@ -160,6 +261,21 @@ def test_white_noise_is_flagged_with_its_reasons(trained_model):
     assert d["out_of_distribution"]["spectral_check"]["run"] is True
     assert any("unlike every training window" in r for r in d["out_of_distribution_reasons"])
     assert any("envelope spectrum" in r for r in d["out_of_distribution_reasons"])
+    # Noise alone: nearly every window is as flat as noise, and the reasons say so.
+    assert d["out_of_distribution"]["windows_buried_in_noise"] >= 0.9 * d["windows"]
+    assert 0 < d["out_of_distribution"]["noise_false_alarm"] < 0.2
+    assert any("mostly noise" in r for r in d["out_of_distribution_reasons"])
+
+
+def test_the_models_own_test_windows_are_rarely_buried_in_noise(trained_model):
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.ood import check_windows
+
+    model, _, data = trained_model
+    windows = np.concatenate([s.signals[s.test] for s in data.subsets.values()])
+    verdict = check_windows(model, windows, build_inputs(windows, model.spec))
+    assert verdict.method == "knn+level+flatness" and verdict.noise is not None
+    assert verdict.noise.mean() <= 0.05
 
 
 def _predict_with_rewritten_model(capsys, tmp_path, trained_model, header, arrays) -> dict:

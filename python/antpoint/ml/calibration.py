@@ -285,7 +285,12 @@ def after_training(
     """
     from antpoint.errors import AntpointError
     from antpoint.ml.inputs import build_inputs
-    from antpoint.ml.ood import fit_detector, frame_features, shaft_line_reference
+    from antpoint.ml.ood import (
+        fit_detector,
+        frame_features,
+        shaft_line_reference,
+        spectral_flatness,
+    )
 
     spec = model.spec
     extensions = model.extensions
@@ -293,7 +298,8 @@ def after_training(
     if fit_windows.shape[0] and heldout_windows.shape[0]:
         ref = frame_features(fit_windows, spec, build_inputs(fit_windows, spec))
         held = frame_features(heldout_windows, spec, build_inputs(heldout_windows, spec))
-        header, arrays = fit_detector(ref, held, seed).to_extension()
+        flatness = spectral_flatness(heldout_windows)
+        header, arrays = fit_detector(ref, held, seed, flatness).to_extension()
         machine = (getattr(model, "meta", None) or {}).get("machine") or {}
         try:
             header["shaft_line"] = shaft_line_reference(machine, spec.channels, spec.fs)

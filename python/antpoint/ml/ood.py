@@ -20,20 +20,35 @@ value over the frames. Two tests use it:
    log10 RMS over frames and channels) must lie within the range of theirs; the score is how
    many decades it lies outside.
 
+3. **Buried in noise.** The spectral flatness of the window (:func:`spectral_flatness`: the
+   geometric over the arithmetic mean of its power spectrum, the smallest over its channels) is
+   near 0.56 for white noise and far lower for a machine's vibration, whose power lies in lines
+   and resonance bands. A window flatter than the training windows ever were is mostly noise: a
+   quiet stretch of a record whose noise is set by louder parts of it. Its features then describe
+   the noise, and the network's answer for it says little. The record rule counts this test
+   on its own, with a higher share (below). Checkpoints from before it (``extensions.ood``
+   version 1) run the first two tests.
+
 Each threshold is a quantile of its score over held-out windows of the training split (the
 validation and calibration parts: the network's weights were not fitted on them, the test split
-is never used): :data:`WINDOW_QUANTILE` for the first test, :data:`LEVEL_QUANTILE` for the
-second, so about 1.25 % of windows like the training ones are flagged (a window is flagged
-when either test flags it). The false-alarm rate stored with the
-thresholds is measured out of sample: thresholds set on one half of the held-out windows,
-counted on the other, both ways round.
+is never used): :data:`WINDOW_QUANTILE` for the first and third tests, :data:`LEVEL_QUANTILE`
+for the second, so about 1.25 % of windows like the training ones are flagged by the first two
+(a window is flagged when either flags it) and 0.25 % by the third. The false-alarm rates
+stored with the thresholds (of the first two tests together, and of the third) are measured
+out of sample: thresholds set on one half of the held-out windows, counted on the other, both
+ways round.
 
 Record rule
 -----------
 A record is out of distribution when more than :data:`RECORD_FRACTION` of its windows are
-flagged (a single-window record: when its window is). A long record of the model's machine may
+flagged by the first two tests (a single-window record: when its window is), or more than
+:data:`NOISE_RECORD_FRACTION` are buried in noise. A long record of the model's machine may
 hold a few odd windows; a record of another machine, or in the wrong unit, has most of its
-windows flagged (``benches/bench_ood.py`` measures both).
+windows flagged (``benches/bench_ood.py`` measures both). Buried windows get the higher share
+because a record of an intermittent fault has quiet stretches: noise set by its strikes buries
+them (a third of the windows of an inner race record 20 dB under its whole power, up to eight
+of nine in a 100 ms one), and its median is still right; a record buried in nearly every
+window is noise. Between the two shares :func:`noise_warning` warns.
 
 Spectral check (records of at least :data:`MIN_REVOLUTIONS` shaft turns)
 -------------------------------------------------------------------------
@@ -60,7 +75,9 @@ import numpy as np
 from antpoint.ml.inputs import InputSpec, window_rms
 from antpoint.signal.features import N_FEATURES, extract_features
 
-OOD_VERSION = 1
+#: ``extensions.ood`` version written; version 1 (without the noise test) still loads.
+OOD_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 K_NEIGHBOURS = 5
 LEVEL_NEIGHBOURS = 20
 MAX_REFERENCE = 4000
@@ -69,8 +86,10 @@ MAX_REFERENCE = 4000
 #: quantile there would set its threshold on the tail and miss a factor of 9.8).
 WINDOW_QUANTILE = 0.9975
 LEVEL_QUANTILE = 0.99
-#: A record is out of distribution when more than this share of its windows is flagged.
+#: A record is out of distribution when more than this share of its windows is flagged by the
+#: first two tests, or more than NOISE_RECORD_FRACTION is buried in noise (the third).
 RECORD_FRACTION = 0.25
+NOISE_RECORD_FRACTION = 0.9
 #: The spectral check needs this many turns of the slowest trained shaft speed.
 MIN_REVOLUTIONS = 5.0
 # Windows scored at a time: the distance matrices stay a few tens of MB.
@@ -90,6 +109,21 @@ def frame_features(windows: np.ndarray, spec: InputSpec, inputs: np.ndarray | No
         return np.asarray(inputs, dtype=float).reshape(n, -1, c, N_FEATURES)
     f = extract_features(np.moveaxis(windows, 2, 1), spec.fs, spec.frame_length, spec.hop)
     return np.moveaxis(f, 1, 2)
+
+
+def spectral_flatness(windows: np.ndarray) -> np.ndarray:
+    """(n,) the flatness of each window (n, samples, channels): the geometric over the
+    arithmetic mean of its periodogram (the mean removed, the DC bin left out), the smallest
+    over its channels. White noise gives exp(-0.5772) = 0.56 on average (each bin's power is
+    exponentially distributed); a silent channel counts as 0, not as noise."""
+    x = np.asarray(windows, dtype=float)
+    x = x - x.mean(axis=1, keepdims=True)
+    power = np.abs(np.fft.rfft(x, axis=1)[:, 1:, :]) ** 2
+    mean = power.mean(axis=1)
+    with np.errstate(divide="ignore"):
+        geometric = np.exp(np.log(power).mean(axis=1))
+    flat = np.divide(geometric, mean, out=np.zeros_like(mean), where=mean > 0)
+    return flat.min(axis=1)
 
 
 def summaries(features: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -118,6 +152,21 @@ def summaries(features: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 @dataclass
+class WindowVerdict:
+    """Per-window flags and the reasons in words."""
+
+    flagged: np.ndarray  # (windows,) bool: by the tests the record rule counts
+    reasons: list[str]
+    method: str  # "knn+level+flatness", "knn+level" (version 1) or "box"
+    unlike: np.ndarray | None = None
+    level: np.ndarray | None = None
+    level_offset: np.ndarray | None = None
+    #: Buried in noise (test 3), kept out of ``flagged``: see :func:`noise_warning`. None where
+    #: the test did not run.
+    noise: np.ndarray | None = None
+
+
+@dataclass
 class WindowDetector:
     """The statistics of :mod:`antpoint.ml.ood` as a checkpoint stores them."""
 
@@ -130,6 +179,8 @@ class WindowDetector:
     level_reference: np.ndarray  # (reference,) log10 m/s^2
     joint_threshold: float
     level_threshold: float
+    #: The noise test's flatness threshold; None for a version-1 checkpoint (no such test).
+    noise_threshold: float | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
     ARRAYS = (
@@ -158,19 +209,30 @@ class WindowDetector:
             out[2][s:e] = level[s:e] - np.median(levels, axis=1)
         return out[0], out[1], out[2]
 
-    def flags(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(unlike any training window, at a level its kind never had, signed level offset)."""
+    @property
+    def method(self) -> str:
+        return "knn+level" if self.noise_threshold is None else "knn+level+flatness"
+
+    def verdict(self, features: np.ndarray, windows: np.ndarray) -> WindowVerdict:
+        """The three tests on the windows (n, samples, channels) and their frame features."""
         joint, level, offset = self.scores(features)
-        return joint > self.joint_threshold, level > self.level_threshold, offset
+        unlike, at_level = joint > self.joint_threshold, level > self.level_threshold
+        noise = None
+        if self.noise_threshold is not None:
+            noise = spectral_flatness(windows) > self.noise_threshold
+        return WindowVerdict(unlike | at_level, [], self.method, unlike, at_level, offset, noise)
 
     def to_extension(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         header = {
             "version": OOD_VERSION,
-            "method": "knn+level",
+            "method": self.method,
             "k_neighbours": K_NEIGHBOURS,
             "level_neighbours": LEVEL_NEIGHBOURS,
             "joint_threshold": float(self.joint_threshold),
             "level_threshold_decades": float(self.level_threshold),
+            "noise_threshold_flatness": (
+                None if self.noise_threshold is None else float(self.noise_threshold)
+            ),
             "window_quantile": WINDOW_QUANTILE,
             "level_quantile": LEVEL_QUANTILE,
             "record_fraction": RECORD_FRACTION,
@@ -184,15 +246,17 @@ class WindowDetector:
         """The detector a model carries, or None (a checkpoint from before it)."""
         ext = (getattr(model, "extensions", None) or {}).get("ood")
         arrays = getattr(model, "arrays", None) or {}
-        if not ext or ext.get("version") != OOD_VERSION:
+        if not ext or ext.get("version") not in READABLE_VERSIONS:
             return None
         try:
             values = {k: np.asarray(arrays[f"ood/{k}"]) for k in cls.ARRAYS}
             info = {k: v for k, v in ext.items()}
+            noise = ext.get("noise_threshold_flatness") if ext["version"] >= 2 else None
             return cls(
                 **values,
                 joint_threshold=float(ext["joint_threshold"]),
                 level_threshold=float(ext["level_threshold_decades"]),
+                noise_threshold=None if noise is None else float(noise),
                 info=info,
             )
         except (KeyError, TypeError, ValueError):
@@ -223,11 +287,15 @@ def _nearest(z: np.ndarray, ref: np.ndarray, k: int) -> np.ndarray:
 
 
 def fit_detector(
-    reference_features: np.ndarray, heldout_features: np.ndarray, seed: int = 0
+    reference_features: np.ndarray,
+    heldout_features: np.ndarray,
+    seed: int = 0,
+    heldout_flatness: np.ndarray | None = None,
 ) -> WindowDetector:
     """Fit the detector: reference summaries from the windows the network was fitted on (at
     most :data:`MAX_REFERENCE`, drawn at random), thresholds and the false-alarm rate from the
-    held-out training windows."""
+    held-out training windows (their :func:`spectral_flatness` for the noise test; without
+    it, a detector of the first two tests)."""
     rng = np.random.default_rng([seed, 0x00D])
     n = reference_features.shape[0]
     pick = np.sort(rng.permutation(n)[:MAX_REFERENCE]) if n > MAX_REFERENCE else np.arange(n)
@@ -245,11 +313,20 @@ def fit_detector(
     j_score, l_score, _ = det.scores(heldout_features)
     det.joint_threshold = _quantile(j_score)
     det.level_threshold = _quantile(l_score, LEVEL_QUANTILE)
+    if heldout_flatness is not None:
+        det.noise_threshold = _quantile(np.asarray(heldout_flatness, dtype=float))
     det.info = {
         "n_reference": int(len(pick)),
         "n_heldout": int(len(j_score)),
-        "window_false_alarm": _cross_rate(j_score, l_score, rng),
+        # The record rule's tests; the noise test's rate apart (it is not counted there).
+        "window_false_alarm": _cross_rate(
+            [(j_score, WINDOW_QUANTILE), (l_score, LEVEL_QUANTILE)], rng
+        ),
     }
+    if heldout_flatness is not None:
+        det.info["noise_false_alarm"] = _cross_rate(
+            [(np.asarray(heldout_flatness, dtype=float), WINDOW_QUANTILE)], rng
+        )
     return det
 
 
@@ -259,15 +336,19 @@ def _quantile(scores: np.ndarray, q: float = WINDOW_QUANTILE) -> float:
     return float(np.quantile(scores, q, method="higher"))
 
 
-def _cross_rate(j: np.ndarray, lvl: np.ndarray, rng: np.random.Generator) -> float | None:
-    """The share of held-out windows flagged by thresholds set on the other half, both ways."""
-    if j.size < 4:
+def _cross_rate(tests: list[tuple[np.ndarray, float]], rng: np.random.Generator) -> float | None:
+    """The share of held-out windows flagged by any of the tests (score, quantile), with
+    thresholds set on the other half of the windows, both ways."""
+    n = tests[0][0].size
+    if n < 4:
         return None
-    order = rng.permutation(j.size)
-    halves = order[: j.size // 2], order[j.size // 2 :]
+    order = rng.permutation(n)
+    halves = order[: n // 2], order[n // 2 :]
     rates = []
     for a, b in (halves, halves[::-1]):
-        flagged = (j[b] > _quantile(j[a])) | (lvl[b] > _quantile(lvl[a], LEVEL_QUANTILE))
+        flagged = np.zeros(b.size, dtype=bool)
+        for score, q in tests:
+            flagged |= score[b] > _quantile(score[a], q)
         rates.append(float(flagged.mean()))
     return float(np.mean(rates))
 
@@ -275,21 +356,25 @@ def _cross_rate(j: np.ndarray, lvl: np.ndarray, rng: np.random.Generator) -> flo
 # ------------------------------------------------------------------------------ the verdict
 
 
-@dataclass
-class WindowVerdict:
-    """Per-window flags and the reasons in words."""
-
-    flagged: np.ndarray  # (windows,) bool
-    reasons: list[str]
-    method: str  # "knn+level" or "box"
-    unlike: np.ndarray | None = None
-    level: np.ndarray | None = None
-    level_offset: np.ndarray | None = None
+def record_out_of_distribution(flagged: np.ndarray, noise: np.ndarray | None = None) -> bool:
+    """The record rule: more than :data:`RECORD_FRACTION` of the windows flagged, or more than
+    :data:`NOISE_RECORD_FRACTION` buried in noise."""
+    return bool(flagged.size and flagged.mean() > RECORD_FRACTION) or _mostly_buried(noise)
 
 
-def record_out_of_distribution(flagged: np.ndarray) -> bool:
-    """The record rule: more than :data:`RECORD_FRACTION` of the windows flagged."""
-    return bool(flagged.size and flagged.mean() > RECORD_FRACTION)
+def _buried_share(noise: np.ndarray | None) -> float:
+    return float(noise.mean()) if noise is not None and noise.size else 0.0
+
+
+def _mostly_buried(noise: np.ndarray | None) -> bool:
+    return _buried_share(noise) > NOISE_RECORD_FRACTION
+
+
+def _buried_text(noise: np.ndarray) -> str:
+    return (
+        f"{int(noise.sum())} of {noise.size} window(s) are mostly noise (their spectrum is "
+        "flatter than 99.75 % of the training windows'): the vibration is buried there"
+    )
 
 
 def check_windows(
@@ -302,8 +387,7 @@ def check_windows(
         return WindowVerdict(flagged, reasons, "box")
     if features is None:
         features = frame_features(windows, model.spec, inputs)
-    unlike, level, offset = det.flags(features)
-    return WindowVerdict(unlike | level, [], "knn+level", unlike, level, offset)
+    return det.verdict(features, windows)
 
 
 def describe(verdict: WindowVerdict) -> list[str]:
@@ -334,7 +418,26 @@ def describe(verdict: WindowVerdict) -> list[str]:
             f"{int(verdict.level.sum())} of {n} window(s) lie at a level that training windows "
             f"like them never had (about {factor:.3g} times {way} it{hint})"
         )
+    if verdict.noise is not None and _mostly_buried(verdict.noise):
+        out.append(_buried_text(verdict.noise))
     return out
+
+
+def noise_warning(verdict: WindowVerdict) -> str | None:
+    """The warning for a record with more than :data:`RECORD_FRACTION` of its windows buried
+    in noise but not more than :data:`NOISE_RECORD_FRACTION` (beyond that the record rule
+    says it), or None.
+
+    In 100 ms inner race records with noise 20 dB below the whole record, a third of the
+    windows are buried and off 2.6 times more than the others, yet the record's median is
+    right (R² 0.97), and records with the warning had medians no worse than records without
+    it (docs/trust.md). So it warns about the windows, not about the record's answer."""
+    share = _buried_share(verdict.noise)
+    if verdict.noise is None or not RECORD_FRACTION < share <= NOISE_RECORD_FRACTION:
+        return None
+    return _buried_text(verdict.noise) + (
+        ", and those windows' answers say little (docs/trust.md, windows buried in noise)"
+    )
 
 
 # ------------------------------------------------------------------------- box (no detector)

@@ -43,6 +43,7 @@ from antpoint.ml.ood import (
     check_windows,
     describe,
     frame_features,
+    noise_warning,
     record_out_of_distribution,
     spectral_check,
     spectral_minimum_s,
@@ -102,6 +103,8 @@ class Prediction:
     #: The fault's kind (and a spall's width) from the kind heads (:func:`record_fault`), or
     #: None for a model without them.
     fault: dict | None = None
+    #: The noise test's window false-alarm rate (None without the test).
+    noise_false_alarm: float | None = None
 
     @property
     def axis_error(self) -> np.ndarray:
@@ -121,7 +124,8 @@ class Prediction:
         """The window detector's record rule (more than a quarter of the windows)."""
         if self.window_verdict is not None and self.window_verdict.method == "box":
             return bool(self.flagged.mean() > BOX_RECORD_FRACTION)
-        return record_out_of_distribution(self.flagged)
+        noise = None if self.window_verdict is None else self.window_verdict.noise
+        return record_out_of_distribution(self.flagged, noise)
 
     @property
     def in_distribution(self) -> bool:
@@ -156,9 +160,12 @@ class Prediction:
                 f"more than {BOX_RECORD_FRACTION:.0%} of the windows flagged"
                 if verdict is not None and verdict.method == "box"
                 else "more than 25 % of the windows flagged"
+                + ("" if verdict is None or verdict.noise is None else ", or 90 % buried in noise")
             ),
             "windows_unlike_training": _count(verdict.unlike if verdict else None),
             "windows_at_unseen_level": _count(verdict.level if verdict else None),
+            "windows_buried_in_noise": _count(verdict.noise if verdict else None),
+            "noise_false_alarm": self.noise_false_alarm,
             "spectral_check": (
                 {"run": True, **self.spectral.as_dict()}
                 if self.spectral is not None
@@ -477,6 +484,10 @@ def predict_record(
         cal_info,
         ood.get("window_false_alarm"),
     )
+    result.noise_false_alarm = ood.get("noise_false_alarm")
+    buried = noise_warning(verdict)
+    if buried is not None:
+        warnings.append(buried)
     reasons = result.reasons()
     if result.record_flagged or (spectral is not None and not spectral.consistent):
         warnings.append(
@@ -571,7 +582,13 @@ def _merge(parts: list[WindowVerdict]) -> WindowVerdict:
     flagged = cat("flagged")
     assert flagged is not None
     return WindowVerdict(
-        flagged, reasons, parts[0].method, cat("unlike"), cat("level"), cat("level_offset")
+        flagged,
+        reasons,
+        parts[0].method,
+        cat("unlike"),
+        cat("level"),
+        cat("level_offset"),
+        cat("noise"),
     )
 
 
