@@ -6,9 +6,11 @@ Run: python benches/bench_ood.py --model model.pt [--records 20] [--duration 1] 
 Classes of records (each predicted with antpoint.ml.predict.predict_record):
 
 * ``heldout``: records of the model's own spec (its dataset spec, another seed: new designs
-  and machine states), ``--duration`` s long, with the spec's noise model made continuous:
-  noise at the spec's SNR below the power of the surrounding window of the spec's record
-  length (the spec adds noise per 20 ms case). Target: at most 1 % flagged.
+  and machine states), ``--duration`` s long, each at its own shaft speed (drawn, where the
+  spec draws it; predict is told it), with the spec's noise model made continuous: noise at
+  the spec's SNR below the power of the surrounding window of the spec's record length (the
+  spec adds noise per 20 ms case), and its absolute floor. Where the spec draws the SNR and
+  the floor, each record draws them from the same ranges. Target: at most 1 % flagged.
 * ``heldout_whole_noise``: the same records with the noise at that SNR below the whole
   record's power, as ``antpoint simulate --noise-snr-db`` adds it (reported, no target).
 * ``cwru_<n>`` and ``cwru_<n>_raw``: the real CWRU records in ../shared/data/cwru (a motor test
@@ -18,8 +20,9 @@ Classes of records (each predicted with antpoint.ml.predict.predict_record):
 * ``g_as_ms2`` and ``ms2_as_g``: each held-out record 9.80665 times too small (a record in g
   read as m/s^2) and 9.80665 times too large. Target: all flagged.
 
-Prints one line per class: records flagged, by which test (window rule, spectral check), and
-the median share of flagged windows; with --json one JSON object.
+Prints one line per class: records flagged, by which test (window rule, spectral check), the
+median share of flagged windows and, for a detector with the noise test, of the windows buried
+in noise; with --json one JSON object.
 """
 
 from __future__ import annotations
@@ -45,57 +48,79 @@ CWRU_FS = {"97": 48_000.0, "105": 12_000.0, "130": 12_000.0}
 
 
 def heldout_records(model, n: int, duration: float, seed: int) -> list[dict]:
-    """Clean records of the model's spec (another seed), with their machine state."""
+    """Clean records of the model's spec (another seed), with their machine state: each at its
+    own shaft speed, and with the noise its spec gives a case (fixed, or drawn per record from
+    the spec's ranges, as a domain-randomised spec draws it)."""
     from antpoint.dataset.chunk import compute_chunk
-    from antpoint.dataset.spec import load_spec, with_seed
+    from antpoint.dataset.spec import NOISE_KEYS, load_spec, with_seed
 
     name = model.machine.get("spec") or "paper"
     spec = with_seed(load_spec(name), seed)
-    snr = spec.noise_snr_db
+    rng = np.random.default_rng([seed, 0x0D])
     clean = dataclasses.replace(
         spec,
         duration=duration,
         noise_snr_db=None,
         noise_floor_g=None,
+        random={k: v for k, v in spec.random.items() if k not in NOISE_KEYS},
         subsets=tuple(dataclasses.replace(s, cases=max(n, 2)) for s in spec.subsets),
     )
+    nominal = float(spec.machine["operation"]["speed_rpm"])
     out = []
     for sub in clean.subsets:
         chunk = compute_chunk(clean, sub.name, 0, n, threads=None)
         cols = [spec.channels.index(c) for c in model.spec.channels]
+        speeds = chunk.params.get("operation.speed_rpm")
         for i in range(n):
             if chunk.status[i] != 0:
                 continue
+            snr, floor = (
+                float(rng.uniform(*spec.random[k])) if k in spec.random else None
+                for k in NOISE_KEYS
+            )
             out.append(
                 {
                     "subset": sub.name,
                     "signal": chunk.signals[i][:, cols].astype(float),
                     "label": float(chunk.labels["total_arcsec"][i]),
-                    "speed": float(spec.machine["operation"]["speed_rpm"]),
-                    "snr_db": snr,
+                    "speed": nominal if speeds is None else float(speeds[i]),
+                    "snr_db": spec.noise_snr_db if snr is None else snr,
+                    "floor_g": spec.noise_floor_g if floor is None else floor,
                     "case_samples": int(round(spec.duration * spec.fs)),
                 }
             )
     return out
 
 
-def local_noise(x: np.ndarray, snr_db: float | None, samples: int, rng) -> np.ndarray:
-    """Noise at ``snr_db`` below the power of the surrounding ``samples`` (per channel)."""
-    if snr_db is None:
+def local_noise(
+    x: np.ndarray, snr_db: float | None, samples: int, rng, floor_g: float | None = None
+) -> np.ndarray:
+    """Noise at ``snr_db`` below the power of the surrounding ``samples`` (per channel), and an
+    absolute floor of ``floor_g`` RMS in g."""
+    if snr_db is None and not floor_g:
         return x
     kernel = np.ones(samples) / samples
     out = np.empty_like(x)
     for c in range(x.shape[1]):
-        mean = np.convolve(x[:, c], kernel, mode="same")
-        var = np.convolve((x[:, c] - mean) ** 2, kernel, mode="same")
-        out[:, c] = x[:, c] + np.sqrt(var / 10 ** (snr_db / 10)) * rng.standard_normal(len(x))
+        variance = np.zeros(len(x))
+        if snr_db is not None:
+            mean = np.convolve(x[:, c], kernel, mode="same")
+            var = np.convolve((x[:, c] - mean) ** 2, kernel, mode="same")
+            variance += var / 10 ** (snr_db / 10)
+        variance += ((floor_g or 0.0) * STANDARD_GRAVITY) ** 2
+        out[:, c] = x[:, c] + np.sqrt(variance) * rng.standard_normal(len(x))
     return out
 
 
-def whole_noise(x: np.ndarray, snr_db: float | None, rng) -> np.ndarray:
-    if snr_db is None:
+def whole_noise(x: np.ndarray, snr_db: float | None, rng, floor_g: float | None = None):
+    """Noise at ``snr_db`` below the whole record's power (per channel), and the floor."""
+    if snr_db is None and not floor_g:
         return x
-    return x + np.sqrt(x.var(axis=0) / 10 ** (snr_db / 10)) * rng.standard_normal(x.shape)
+    variance = np.zeros(x.shape[1])
+    if snr_db is not None:
+        variance = x.var(axis=0) / 10 ** (snr_db / 10)
+    variance = variance + ((floor_g or 0.0) * STANDARD_GRAVITY) ** 2
+    return x + np.sqrt(variance) * rng.standard_normal(x.shape)
 
 
 def cwru_records(channels: int) -> list[tuple[str, np.ndarray, float]]:
@@ -128,6 +153,11 @@ def classify(model, x: np.ndarray, fs: float, speed: float | None, units: str = 
         "window_rule": p.record_flagged,
         "spectral": None if p.spectral is None else not p.spectral.consistent,
         "window_share": float(p.flagged.mean()),
+        "buried_share": (
+            None
+            if p.window_verdict is None or p.window_verdict.noise is None
+            else float(p.window_verdict.noise.mean())
+        ),
         "reasons": p.reasons(),
     }
 
@@ -138,10 +168,13 @@ def summarise(name: str, results: list[dict], target: str) -> dict:
     by_window = sum(r["window_rule"] for r in results)
     spectral = [r["spectral"] for r in results if r["spectral"] is not None]
     share = float(np.median([r["window_share"] for r in results])) if results else float("nan")
+    buried_shares = [r["buried_share"] for r in results if r["buried_share"] is not None]
+    buried = float(np.median(buried_shares)) if buried_shares else None
     print(
         f"{name:22s} {flagged:4d}/{n:<4d} flagged ({flagged / max(n, 1):6.1%}; target {target:5s})"
         f"  window rule {by_window:4d}, spectral check {sum(spectral):4d}/{len(spectral)} run;"
-        f"  median share of windows flagged {share:.3f}",
+        f"  median share of windows flagged {share:.3f}"
+        + ("" if buried is None else f", buried in noise {buried:.3f}"),
         flush=True,
     )
     return {
@@ -153,6 +186,7 @@ def summarise(name: str, results: list[dict], target: str) -> dict:
         "spectral_flagged": int(sum(spectral)),
         "spectral_run": len(spectral),
         "median_window_share": share,
+        "median_buried_share": buried,
         "example_reasons": next((r["reasons"] for r in results if r["flagged"]), []),
     }
 
@@ -184,7 +218,10 @@ def main() -> None:
         rng = np.random.default_rng(args.seed)
         records = heldout_records(model, args.records, args.duration, args.seed)
         fs = model.spec.fs
-        noisy = [local_noise(r["signal"], r["snr_db"], r["case_samples"], rng) for r in records]
+        noisy = [
+            local_noise(r["signal"], r["snr_db"], r["case_samples"], rng, r["floor_g"])
+            for r in records
+        ]
         print(
             f"{path}: {len(records)} held-out records of {args.duration:g} s "
             f"({model.machine.get('spec')} spec, seed {args.seed})",
@@ -201,7 +238,7 @@ def main() -> None:
                 if r["subset"] == sub
             ]
             out[f"heldout_{sub}"] = summarise(f"  of which {sub}", res, "<=1%")
-        whole = [whole_noise(r["signal"], r["snr_db"], rng) for r in records]
+        whole = [whole_noise(r["signal"], r["snr_db"], rng, r["floor_g"]) for r in records]
         out["heldout_whole_noise"] = summarise(
             "heldout_whole_noise",
             [classify(model, x, fs, r["speed"]) for x, r in zip(whole, records)],
