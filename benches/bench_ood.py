@@ -11,6 +11,9 @@ Classes of records (each predicted with antpoint.ml.predict.predict_record):
   the spec's SNR below the power of the surrounding window of the spec's record length (the
   spec adds noise per 20 ms case), and its absolute floor. Where the spec draws the SNR and
   the floor, each record draws them from the same ranges. Target: at most 1 % flagged.
+* ``heldout_no_rpm``: the same records without their speed, as a user without ``--rpm``
+  predicts them: the spectral check then tries every speed of the trained range. Target: at
+  most 1 % flagged.
 * ``heldout_whole_noise``: the same records with the noise at that SNR below the whole
   record's power, as ``antpoint simulate --noise-snr-db`` adds it (reported, no target).
 * ``cwru_<n>`` and ``cwru_<n>_raw``: the real CWRU records in ../shared/data/cwru (a motor test
@@ -238,6 +241,11 @@ def main() -> None:
                 if r["subset"] == sub
             ]
             out[f"heldout_{sub}"] = summarise(f"  of which {sub}", res, "<=1%")
+        out["heldout_no_rpm"] = summarise(
+            "heldout, no --rpm",
+            [classify(model, x, fs, None) for x in noisy],
+            "<=1%",
+        )
         whole = [whole_noise(r["signal"], r["snr_db"], rng, r["floor_g"]) for r in records]
         out["heldout_whole_noise"] = summarise(
             "heldout_whole_noise",

@@ -209,6 +209,35 @@ def test_the_spectral_check_knows_its_machine():
     assert quiet is not None and not quiet.consistent and "--units g" in str(quiet.reason)
 
 
+WIDE = {**MACHINE, "speed_rpm_range": [225.0, 375.0]}  # a domain-randomised model's machine
+
+
+@pytest.mark.parametrize("rpm", [226.0, 300.0, 374.0])
+def test_a_record_of_the_machine_at_any_trained_speed_fits_one_speed(rpm):
+    rng = np.random.default_rng(int(rpm))
+    bpfo = 49.49 * rpm / 300.0
+    verdict = spectral_check(_impacts(bpfo, 10_000.0, 2.0, rng, shaft_hz=rpm / 60.0), 1e4, WIDE)
+    assert verdict is not None and verdict.consistent
+    assert verdict.speed_rpm is not None and 225.0 * 0.98 <= verdict.speed_rpm <= 375.0 * 1.02
+
+
+def test_lines_that_need_two_shaft_speeds_are_not_the_machines():
+    """CWRU 130 (an outer race fault on a motor rig at 1797 r/min): over 225-375 r/min its
+    strongest line passes for 2xBPFO at one speed and another line for a fundamental at
+    another; no one speed explains both."""
+    from antpoint.signal.readers import read_signal
+    from cwru_data import CWRU_FS, cwru_dir
+
+    path = cwru_dir() / "130.mat"
+    parts = [read_signal(path, fs=1.2e4, channel=f"X130_{p}_time").signal for p in ("DE", "FE")]
+    x = np.stack([parts[0], parts[1], parts[0]], axis=1)  # drive end, fan end, drive end
+    verdict = spectral_check(x, CWRU_FS["130"], WIDE)
+    assert verdict is not None and not verdict.consistent
+    assert "different shaft speeds" in str(verdict.reason) and verdict.explained[0] is not None
+    given = spectral_check(x, CWRU_FS["130"], WIDE, speed_rpm=300.0)
+    assert given is not None and not given.consistent
+
+
 pytest.importorskip("torch")
 
 

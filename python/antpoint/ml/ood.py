@@ -503,6 +503,11 @@ MAX_ORDER = 4
 MAX_SIDEBAND_ORDER = 2
 #: The record's shaft line may be this many times below the unbalance's before it is flagged.
 SHAFT_LINE_MARGIN = 3.0
+#: Without the record's speed its lines are tried at speeds this fraction apart over the
+#: trained range: each speed's lines are widened by half a percent (as for a given speed),
+#: so the steps leave no gap.
+SPEED_STEP = 0.005
+_GIVEN_SPEED_TOLERANCE = 0.005
 _FLOOR_HZ = 8.0  # half-width of the running median that sets the floor (Hz)
 _MAX_LINE_ORDER = 10.0  # the spectrum is searched up to this many times the highest fundamental
 
@@ -520,6 +525,10 @@ class SpectralVerdict:
     #: The record's 1x shaft line over the one the healthy machine's unbalance alone gives
     #: (the largest over the channels); None where the checkpoint has no reference.
     shaft_line_ratio: float | None = None
+    #: A shaft speed at which the lines are the machine's: the given one, or the lowest of the
+    #: trained range that explains them (not an estimate of the record's speed: over a wide
+    #: range several may); None where none does.
+    speed_rpm: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -560,7 +569,8 @@ def _fundamentals(machine: dict[str, Any], speed_rpm: float | None) -> dict[str,
     """Each fundamental line as (low, high, mean) Hz over the speeds and slips allowed."""
     b = machine["bearing"]
     if speed_rpm:
-        lo_rpm, hi_rpm = speed_rpm * (1 - 0.005), speed_rpm * (1 + 0.005)
+        tol = _GIVEN_SPEED_TOLERANCE
+        lo_rpm, hi_rpm = speed_rpm * (1 - tol), speed_rpm * (1 + tol)
     else:
         low, high = machine["speed_rpm_range"]
         lo_rpm, hi_rpm = low * (1 - SPEED_MARGIN), high * (1 + SPEED_MARGIN)
@@ -579,6 +589,22 @@ def _fundamentals(machine: dict[str, Any], speed_rpm: float | None) -> dict[str,
             for k, v in values.items():
                 out.setdefault(k, []).append(v)
     return {k: (min(v), max(v), float(np.mean(v))) for k, v in out.items()}
+
+
+def _trial_speeds(machine: dict[str, Any], speed_rpm: float | None) -> list[float]:
+    """The given speed, or speeds :data:`SPEED_STEP` apart over the trained range and its
+    margin: one speed must explain a record's lines (a real record turns at one speed)."""
+    if speed_rpm:
+        return [float(speed_rpm)]
+    low, high = machine["speed_rpm_range"]
+    # Each trial speed's lines reach half a percent either side: the first and last stop that
+    # far inside the range, so that no line beyond it counts.
+    lo = low * (1 - SPEED_MARGIN) / (1 - _GIVEN_SPEED_TOLERANCE)
+    hi = high * (1 + SPEED_MARGIN) / (1 + _GIVEN_SPEED_TOLERANCE)
+    if hi <= lo:
+        return [float(np.sqrt(lo * hi))]
+    steps = max(1, math.ceil(math.log(hi / lo) / math.log(1 + SPEED_STEP)))
+    return [float(lo * (hi / lo) ** (i / steps)) for i in range(steps + 1)]
 
 
 def _candidates(fund: dict[str, tuple]) -> list[tuple[str, float, float, bool]]:
@@ -666,13 +692,12 @@ def spectral_check(
     minimum = spectral_minimum_s(machine, speed_rpm)
     if minimum is None or y.shape[0] / fs < minimum * (1 - 1e-9):
         return None
-    fund = _fundamentals(machine, speed_rpm)
+    fund = _fundamentals(machine, speed_rpm)  # over every speed allowed: for the words
     f_max = min(fs / 2.5, _MAX_LINE_ORDER * max(v[1] for v in fund.values()))
     lines, _db, res = envelope_lines(y, fs, f_max, 2 * minimum)
     tol = 1.5 * res
-    cands = _candidates(fund)
 
-    def what(f: float, fundamental_only: bool = False) -> str | None:
+    def what(cands, f: float, fundamental_only: bool = False) -> str | None:
         for name, lo, hi, is_fund in cands:
             if (is_fund or not fundamental_only) and lo - tol <= f <= hi + tol:
                 return name
@@ -680,28 +705,46 @@ def spectral_check(
 
     shown = {k: [round(v[0], 4), round(v[1], 4)] for k, v in fund.items()}
     top = [float(f) for f in lines[:5]]
-    explained = [what(f) for f in top]
     if lines.size == 0:
         reason = (
             f"its envelope spectrum shows no line {LINE_DB:g} dB over its floor, where every "
             "record of the model's machine shows its shaft or ball-pass lines"
         )
-        return SpectralVerdict(False, reason, top, explained, shown, res, None)
-    has_fundamental = any(what(float(f), True) for f in lines)
-    ratio = _shaft_ratio(y, fs, fund, shaft_line)
-    if explained[0] is not None and has_fundamental:
-        if ratio is not None and ratio < 1.0 / SHAFT_LINE_MARGIN:
+        return SpectralVerdict(False, reason, top, [None] * len(top), shown, res, None)
+    # The three rules at one speed: a line of another machine may pass for an order of this
+    # one at some speed of a wide trained range, and a fundamental at another. The first speed
+    # that passes all three is the verdict's; else the first that passes rules 1 and 2 says why
+    # it fails the third.
+    weak: SpectralVerdict | None = None
+    for rpm in _trial_speeds(machine, speed_rpm):
+        at = _fundamentals(machine, rpm)
+        bands = np.array([(lo, hi) for lo, hi, _ in at.values()])
+        has_fund = (lines[:, None] >= bands[:, 0] - tol) & (lines[:, None] <= bands[:, 1] + tol)
+        cands = _candidates(at)
+        if not (has_fund.any() and what(cands, top[0])):
+            continue
+        explained = [what(cands, f) for f in top]
+        ratio = _shaft_ratio(y, fs, at, shaft_line)
+        if ratio is None or ratio >= 1.0 / SHAFT_LINE_MARGIN:
+            return SpectralVerdict(True, None, top, explained, shown, res, ratio, rpm)
+        if weak is None:
             reason = (
-                f"its {fund['shaft'][2]:.3g} Hz shaft line is {1 / ratio:.3g} times weaker than "
-                "the machine's unbalance alone makes it"
+                f"its {at['shaft'][2]:.3g} Hz shaft line is {1 / ratio:.3g} times weaker "
+                "than the machine's unbalance alone makes it"
                 + (
                     ": a record in g read as m/s^2 is 9.8 times too small (--units g)"
                     if 5.0 < 1 / ratio < 20.0
                     else ""
                 )
             )
-            return SpectralVerdict(False, reason, top, explained, shown, res, ratio)
-        return SpectralVerdict(True, None, top, explained, shown, res, ratio)
+            weak = SpectralVerdict(False, reason, top, explained, shown, res, ratio, rpm)
+    if weak is not None:
+        return weak
+
+    cands = _candidates(fund)
+    explained = [what(cands, f) for f in top]
+    has_fundamental = any(what(cands, float(f), True) for f in lines)
+    ratio = _shaft_ratio(y, fs, fund, shaft_line)
     nominal = _nominal(machine, speed_rpm or float(np.mean(machine["speed_rpm_range"])))
     machine_text = (
         f"shaft {nominal.shaft:.3g} Hz, BPFO {nominal.bpfo:.3g} Hz, BPFI {nominal.bpfi:.3g} Hz"
@@ -712,10 +755,17 @@ def spectral_check(
             f"its strongest envelope lines ({strongest} Hz) are not the lines of the model's "
             f"machine ({machine_text})"
         )
-    else:
+    elif not has_fundamental:
         reason = (
             f"its envelope spectrum holds none of the model's machine's fundamental lines "
             f"({machine_text}); its strongest lines are at {strongest} Hz"
+        )
+    else:
+        speeds = _trial_speeds(machine, None)
+        reason = (
+            f"its lines are the model's machine's only at different shaft speeds: no one speed "
+            f"from {speeds[0]:.4g} to {speeds[-1]:.4g} r/min makes its strongest line "
+            f"({top[0]:.4g} Hz) and a fundamental line both the machine's (give --rpm)"
         )
     return SpectralVerdict(False, reason, top, explained, shown, res, ratio)
 
