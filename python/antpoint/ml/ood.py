@@ -161,8 +161,8 @@ class WindowVerdict:
     unlike: np.ndarray | None = None
     level: np.ndarray | None = None
     level_offset: np.ndarray | None = None
-    #: Buried in noise (test 3), kept out of ``flagged``: see :func:`noise_warning`. None where
-    #: the test did not run.
+    #: Buried in noise (test 3): kept out of ``flagged``, the record rule counts it with a
+    #: share of its own (:func:`record_out_of_distribution`). None where it did not run.
     noise: np.ndarray | None = None
 
 
@@ -318,7 +318,8 @@ def fit_detector(
     det.info = {
         "n_reference": int(len(pick)),
         "n_heldout": int(len(j_score)),
-        # The record rule's tests; the noise test's rate apart (it is not counted there).
+        # Tests 1 and 2 together; the noise test's rate apart (the record rule counts it with
+        # a share of its own).
         "window_false_alarm": _cross_rate(
             [(j_score, WINDOW_QUANTILE), (l_score, LEVEL_QUANTILE)], rng
         ),
