@@ -118,3 +118,15 @@ def test_a_record_without_the_models_channels_says_how_to_map_them(tmp_path):
         read_channels(csv, channels, None, ["ax"], None)
     with pytest.raises(ConfigError, match="mapped twice"):
         read_channels(csv, channels, None, ["ax=left_outer_x", "ay=left_outer_x"], None)
+
+
+def test_without_a_speed_a_wide_trained_range_says_the_spectral_check_is_loose():
+    from types import SimpleNamespace
+
+    from antpoint.ml.predict import check_speed
+
+    wide = SimpleNamespace(machine={"speed_rpm_range": [225.0, 375.0]})
+    narrow = SimpleNamespace(machine={"speed_rpm_range": [300.0, 300.0]})
+    assert "so wide a range" in str(check_speed(wide, None, "r.csv")[1])
+    assert "so wide a range" not in str(check_speed(narrow, None, "r.csv")[1])
+    assert check_speed(wide, 300.0, "r.csv") == (True, None)

@@ -63,6 +63,9 @@ if TYPE_CHECKING:
 DEFAULT_ELEVATIONS_DEG = (10.0, 30.0, 60.0)
 #: The box check of checkpoints without a detector: the old record rule (5 % of the windows).
 BOX_RECORD_FRACTION = 0.05
+#: A trained speed range wider than this ratio (a domain-randomised spec's) makes the spectral
+#: check without --rpm loose: CWRU 105 passes the `paper-robust` model's (docs/trust.md).
+WIDE_SPEED_RATIO = 1.1
 #: Windows featurised, checked and predicted at a time.
 BLOCK_WINDOWS = 2048
 # The largest denominator tried for the resampling ratio; beyond it the ratio is approximated.
@@ -244,9 +247,16 @@ def check_speed(
     machine = model_machine(model)
     known = machine.get("speed_rpm_range")
     if speed_rpm is None:
+        wide = bool(known) and known[0] > 0 and known[1] / known[0] > WIDE_SPEED_RATIO
         return None, (
             "the record's shaft speed was not checked against the model's "
             f"{_range_text(known)}: give it with --rpm"
+            + (
+                " (over so wide a range of speeds the spectral check alone may take another "
+                "machine's lines for this one's: docs/trust.md)"
+                if wide
+                else ""
+            )
         )
     if not known:
         return None, "the model does not record the shaft speeds it learnt: speed not checked"
