@@ -247,7 +247,8 @@ def check_speed(
     machine = model_machine(model)
     known = machine.get("speed_rpm_range")
     if speed_rpm is None:
-        wide = bool(known) and known[0] > 0 and known[1] / known[0] > WIDE_SPEED_RATIO
+        low, high = known if known else (0.0, 0.0)
+        wide = low > 0 and high / low > WIDE_SPEED_RATIO
         return None, (
             "the record's shaft speed was not checked against the model's "
             f"{_range_text(known)}: give it with --rpm"
