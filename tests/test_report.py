@@ -157,6 +157,8 @@ def test_the_page_states_the_verdict_and_the_figures_of_the_json(
     assert content["record"]["samples"] == int(8 * FS) and content["record"]["fs_hz"] == FS
     for sentence in content["assessment"]["what_this_means"]:
         assert sentence in text
+    buried = content["prediction"]["out_of_distribution"]["windows_buried_in_noise"]
+    assert f"windows buried in noise {buried} of {content['prediction']['windows']}" in text
 
 
 def test_the_budget_marks_the_elevations_that_exceed_it(

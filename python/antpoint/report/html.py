@@ -126,6 +126,12 @@ def render_html(report: Report) -> str:
             "windows outside it",
             f"{pred['out_of_distribution_windows']} of {pred['windows']}",
         ],
+        *(
+            [["windows buried in noise", f"{buried} of {pred['windows']}"]]
+            if (buried := (pred.get("out_of_distribution") or {}).get("windows_buried_in_noise"))
+            is not None
+            else []
+        ),
         [
             "shaft speed",
             f"{_fmt(rec['speed_rpm'])} r/min ({escape(str(rec['speed_source']))}), "
