@@ -21,10 +21,9 @@ from antpoint.ml.ood import (
     fit_detector,
     noise_warning,
     record_out_of_distribution,
-    spectral_check,
     spectral_flatness,
-    spectral_minimum_s,
 )
+from antpoint.ml.spectral_check import spectral_check, spectral_minimum_s
 
 
 def test_split_conformal_covers_ninety_percent():

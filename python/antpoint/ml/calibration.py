@@ -285,12 +285,8 @@ def after_training(
     """
     from antpoint.errors import AntpointError
     from antpoint.ml.inputs import build_inputs
-    from antpoint.ml.ood import (
-        fit_detector,
-        frame_features,
-        shaft_line_reference,
-        spectral_flatness,
-    )
+    from antpoint.ml.ood import fit_detector, frame_features, spectral_flatness
+    from antpoint.ml.spectral_check import shaft_line_reference
 
     spec = model.spec
     extensions = model.extensions

@@ -7,10 +7,12 @@ windows with the 5th and 95th percentiles as its spread; the azimuth and elevati
 errors at the requested elevations follow from the median through :mod:`antpoint.physics.pointing`.
 
 Is the record one the model can answer for? :mod:`antpoint.ml.ood`: every window is checked
-by the detector the checkpoint carries (a distance to the training windows and a level test,
-thresholds with a measured false-alarm rate), the record is out of distribution when more than
-a quarter of its windows are flagged, and a record long enough to resolve its machine's lines
-(five shaft turns) must show them in its envelope spectrum. The predictions are still made; the
+by the detector the checkpoint carries (a distance to the training windows, a level test and a
+test for windows buried in noise, thresholds with a measured false-alarm rate), the record is
+out of distribution when more than a quarter of its windows are flagged by the first two or
+more than 90 % are buried, and a record long enough to resolve its machine's lines (five shaft
+turns) must show them in its envelope spectrum (:mod:`antpoint.ml.spectral_check`). The
+predictions are still made; the
 result says why they are an extrapolation. A checkpoint without the detector falls back to the
 old box check on the training ranges, and says so.
 
@@ -38,17 +40,15 @@ from antpoint.limits import MAX_UPSAMPLING, RECORD_FS_MAX_HZ, RECORD_FS_MIN_HZ
 from antpoint.ml.calibration import Calibration, axis_target, non_negative_targets
 from antpoint.ml.inputs import InputSpec, build_inputs, frame_inputs
 from antpoint.ml.ood import (
-    SpectralVerdict,
     WindowVerdict,
     check_windows,
     describe,
     frame_features,
     noise_warning,
     record_out_of_distribution,
-    spectral_check,
-    spectral_minimum_s,
 )
 from antpoint.ml.predictor import Model, predict_with_heads
+from antpoint.ml.spectral_check import SpectralVerdict, spectral_check, spectral_minimum_s
 from antpoint.physics.pointing import (
     delta_a_exact_arcsec,
     delta_a_first_order_arcsec,

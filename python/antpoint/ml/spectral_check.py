@@ -1,0 +1,366 @@
+"""The spectral check of a whole record (at least :data:`MIN_REVOLUTIONS` shaft turns)
+against the model's machine.
+
+A 20 ms window cannot resolve a 5 Hz shaft line; a record of a few turns can. The record's
+envelope spectrum (the squared envelope of each channel, normalised and summed) must show the
+model's machine: its strongest lines must be the shaft's or the bearing's lines
+(:func:`antpoint.physics.frequencies.fault_frequencies` of the checkpoint's bearing, at the
+record's speed or at one speed of the trained range, with the slip the training drew), and its
+shaft line must carry the machine's unbalance; see :func:`spectral_check`. The window tests
+and the record rule are :mod:`antpoint.ml.ood`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: The spectral check needs this many turns of the slowest trained shaft speed.
+MIN_REVOLUTIONS = 5.0
+
+#: A line of the envelope spectrum: a local maximum this far (dB) above the running median.
+LINE_DB = 15.0
+#: Cage slip allowed for the lines that follow the cage (the training draws 0-2 %).
+SLIP_MAX = 0.03
+#: Shaft speeds this fraction beyond the trained range still count (as ``check_speed``).
+SPEED_MARGIN = 0.02
+#: Orders of each fundamental that may be the record's strongest line.
+MAX_ORDER = 4
+#: The inner-race orders whose shaft sidebands (the load zone modulates them) may be strongest.
+MAX_SIDEBAND_ORDER = 2
+#: The record's shaft line may be this many times below the unbalance's before it is flagged.
+SHAFT_LINE_MARGIN = 3.0
+#: Without the record's speed its lines are tried at speeds this fraction apart over the
+#: trained range: each speed's lines are widened by half a percent (as for a given speed),
+#: so the steps leave no gap.
+SPEED_STEP = 0.005
+_GIVEN_SPEED_TOLERANCE = 0.005
+_FLOOR_HZ = 8.0  # half-width of the running median that sets the floor (Hz)
+_MAX_LINE_ORDER = 10.0  # the spectrum is searched up to this many times the highest fundamental
+
+
+@dataclass
+class SpectralVerdict:
+    """What the spectral check found: whether the record's lines are its machine's."""
+
+    consistent: bool
+    reason: str | None
+    lines_hz: list[float]  # the strongest envelope lines, strongest first
+    explained: list[str | None]  # what each is, or None
+    fundamentals_hz: dict[str, list[float]]  # the machine's lines searched, low..high
+    resolution_hz: float
+    #: The record's 1x shaft line over the one the healthy machine's unbalance alone gives
+    #: (the largest over the channels); None where the checkpoint has no reference.
+    shaft_line_ratio: float | None = None
+    #: A shaft speed at which the lines are the machine's: the given one, or the lowest of the
+    #: trained range that explains them (not an estimate of the record's speed: over a wide
+    #: range several may); None where none does.
+    speed_rpm: float | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "consistent": self.consistent,
+            "reason": self.reason,
+            "lines_hz": self.lines_hz,
+            "lines_are": self.explained,
+            "machine_lines_hz": self.fundamentals_hz,
+            "resolution_hz": self.resolution_hz,
+            "shaft_line_ratio": self.shaft_line_ratio,
+        }
+
+
+def spectral_minimum_s(machine: dict[str, Any], speed_rpm: float | None = None) -> float | None:
+    """The shortest record the spectral check takes: :data:`MIN_REVOLUTIONS` turns of the
+    slowest speed (the record's, or the slowest trained); None when the machine is unknown."""
+    speeds = machine.get("speed_rpm_range") if machine else None
+    if not machine or not machine.get("bearing") or not speeds:
+        return None
+    slowest = speed_rpm if speed_rpm else min(speeds)
+    return MIN_REVOLUTIONS * 60.0 / slowest if slowest > 0 else None
+
+
+def _nominal(machine: dict[str, Any], rpm: float):
+    from antpoint.physics.frequencies import fault_frequencies
+
+    b = machine["bearing"]
+    return fault_frequencies(
+        int(b["n_balls"]),
+        float(b["ball_diameter_mm"]),
+        float(b["pitch_diameter_mm"]),
+        rpm,
+        float(b.get("contact_angle_deg", 0.0)),
+    )
+
+
+def _fundamentals(machine: dict[str, Any], speed_rpm: float | None) -> dict[str, tuple]:
+    """Each fundamental line as (low, high, mean) Hz over the speeds and slips allowed."""
+    b = machine["bearing"]
+    if speed_rpm:
+        tol = _GIVEN_SPEED_TOLERANCE
+        lo_rpm, hi_rpm = speed_rpm * (1 - tol), speed_rpm * (1 + tol)
+    else:
+        low, high = machine["speed_rpm_range"]
+        lo_rpm, hi_rpm = low * (1 - SPEED_MARGIN), high * (1 + SPEED_MARGIN)
+    out: dict[str, list[float]] = {}
+    for rpm in (lo_rpm, hi_rpm):
+        f = _nominal(machine, rpm)
+        for slip in (0.0, SLIP_MAX):
+            cage = f.ftf * (1 - slip)
+            values = {
+                "shaft": f.shaft,
+                "ftf": cage,
+                "bpfo": int(b["n_balls"]) * cage,
+                "bpfi": int(b["n_balls"]) * (f.shaft - cage),
+                "2bsf": 2 * f.bsf * (1 - slip),
+            }
+            for k, v in values.items():
+                out.setdefault(k, []).append(v)
+    return {k: (min(v), max(v), float(np.mean(v))) for k, v in out.items()}
+
+
+def _trial_speeds(machine: dict[str, Any], speed_rpm: float | None) -> list[float]:
+    """The given speed, or speeds :data:`SPEED_STEP` apart over the trained range and its
+    margin: one speed must explain a record's lines (a real record turns at one speed)."""
+    if speed_rpm:
+        return [float(speed_rpm)]
+    low, high = machine["speed_rpm_range"]
+    # Each trial speed's lines reach half a percent either side: the first and last stop that
+    # far inside the range, so that no line beyond it counts.
+    lo = low * (1 - SPEED_MARGIN) / (1 - _GIVEN_SPEED_TOLERANCE)
+    hi = high * (1 + SPEED_MARGIN) / (1 + _GIVEN_SPEED_TOLERANCE)
+    if hi <= lo:
+        return [float(np.sqrt(lo * hi))]
+    steps = max(1, math.ceil(math.log(hi / lo) / math.log(1 + SPEED_STEP)))
+    return [float(lo * (hi / lo) ** (i / steps)) for i in range(steps + 1)]
+
+
+def _candidates(fund: dict[str, tuple]) -> list[tuple[str, float, float, bool]]:
+    """(name, low, high, fundamental) of every line that may be a record's strongest: each
+    fundamental's orders 1-MAX_ORDER, the first two inner-race orders with a shaft sideband on
+    either side, twice the ball spin with a cage sideband."""
+    out = []
+    s_lo, s_hi, _ = fund["shaft"]
+    f_lo, f_hi, _ = fund["ftf"]
+    for name, (lo, hi, _mid) in fund.items():
+        for k in range(1, MAX_ORDER + 1):
+            label = name if k == 1 else f"{k}x{name}"
+            out.append((label, k * lo, k * hi, k == 1))
+            if name == "bpfi" and k <= MAX_SIDEBAND_ORDER:
+                out.append((f"{label}-shaft", k * lo - s_hi, k * hi - s_lo, False))
+                out.append((f"{label}+shaft", k * lo + s_lo, k * hi + s_hi, False))
+            if name == "2bsf" and k == 1:
+                out.append((f"{label}-ftf", lo - f_hi, hi - f_lo, False))
+                out.append((f"{label}+ftf", lo + f_lo, hi + f_hi, False))
+    return out
+
+
+def envelope_lines(
+    y: np.ndarray, fs: float, f_max: float, seconds: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """(line frequencies strongest first, their dB over the floor, resolution) of the channels'
+    summed, normalised squared-envelope spectra; averaged over segments of ``seconds``."""
+    x = np.asarray(y, dtype=float)
+    if x.ndim == 1:
+        x = x[:, None]
+    n = x.shape[0]
+    seg = min(n, max(16, int(round(seconds * fs))))
+    hop = seg  # segments side by side (Bartlett): half the transforms of an overlap
+    starts = range(0, n - seg + 1, hop)
+    window = np.hanning(seg)
+    freqs = np.fft.rfftfreq(seg, 1.0 / fs)
+    keep = (freqs > 0) & (freqs <= f_max)
+    total = np.zeros(int(keep.sum()))
+    h = np.zeros(seg)
+    h[0] = 1.0
+    h[1 : (seg + 1) // 2] = 2.0
+    if seg % 2 == 0:
+        h[seg // 2] = 1.0
+    for c in range(x.shape[1]):
+        spec = np.zeros_like(total)
+        for s in starts:
+            part = x[s : s + seg, c] - x[s : s + seg, c].mean()
+            env = np.abs(np.fft.ifft(np.fft.fft(part) * h)) ** 2
+            p = np.abs(np.fft.rfft((env - env.mean()) * window)) ** 2
+            spec += p[keep]
+        if spec.sum() > 0:
+            total += spec / spec.sum()
+    f = freqs[keep]
+    res = fs / seg
+    half = max(3, int(round(_FLOOR_HZ / res)))
+    padded = np.pad(total, half, mode="reflect")
+    floor = np.median(np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        db = 10.0 * np.log10(np.where(floor > 0, total / floor, 0.0))
+    peak = np.zeros(total.size, dtype=bool)
+    peak[1:-1] = (total[1:-1] >= total[:-2]) & (total[1:-1] > total[2:])
+    idx = np.flatnonzero(peak & (db >= LINE_DB))
+    idx = idx[np.argsort(-total[idx])]
+    return f[idx], db[idx], res
+
+
+def spectral_check(
+    y: np.ndarray,
+    fs: float,
+    machine: dict[str, Any],
+    speed_rpm: float | None = None,
+    shaft_line: dict[str, Any] | None = None,
+) -> SpectralVerdict | None:
+    """Whether the envelope lines of a record (samples, channels) at ``fs`` are those of the
+    model's machine; None when the record is too short (:func:`spectral_minimum_s`) or the
+    machine unknown.
+
+    The rule: the record's envelope spectrum must hold (1) a line at one of the machine's
+    fundamentals (the shaft, the cage, BPFO, BPFI or twice the ball spin), and (2) its strongest
+    line must be the machine's: a fundamental's order 1-:data:`MAX_ORDER`, one of the first
+    :data:`MAX_SIDEBAND_ORDER` inner-race orders with a shaft sideband, or twice the ball spin
+    with a cage sideband. A line is a local maximum :data:`LINE_DB` over the running median; the
+    machine's lines are widened by the speed margin and the cage slip, and by a bin.
+    """
+    minimum = spectral_minimum_s(machine, speed_rpm)
+    if minimum is None or y.shape[0] / fs < minimum * (1 - 1e-9):
+        return None
+    fund = _fundamentals(machine, speed_rpm)  # over every speed allowed: for the words
+    f_max = min(fs / 2.5, _MAX_LINE_ORDER * max(v[1] for v in fund.values()))
+    lines, _db, res = envelope_lines(y, fs, f_max, 2 * minimum)
+    tol = 1.5 * res
+
+    def what(cands, f: float, fundamental_only: bool = False) -> str | None:
+        for name, lo, hi, is_fund in cands:
+            if (is_fund or not fundamental_only) and lo - tol <= f <= hi + tol:
+                return name
+        return None
+
+    shown = {k: [round(v[0], 4), round(v[1], 4)] for k, v in fund.items()}
+    top = [float(f) for f in lines[:5]]
+    if lines.size == 0:
+        reason = (
+            f"its envelope spectrum shows no line {LINE_DB:g} dB over its floor, where every "
+            "record of the model's machine shows its shaft or ball-pass lines"
+        )
+        return SpectralVerdict(False, reason, top, [None] * len(top), shown, res, None)
+    # The three rules at one speed: a line of another machine may pass for an order of this
+    # one at some speed of a wide trained range, and a fundamental at another. The first speed
+    # that passes all three is the verdict's; else the first that passes rules 1 and 2 says why
+    # it fails the third.
+    weak: SpectralVerdict | None = None
+    for rpm in _trial_speeds(machine, speed_rpm):
+        at = _fundamentals(machine, rpm)
+        bands = np.array([(lo, hi) for lo, hi, _ in at.values()])
+        has_fund = (lines[:, None] >= bands[:, 0] - tol) & (lines[:, None] <= bands[:, 1] + tol)
+        cands = _candidates(at)
+        if not (has_fund.any() and what(cands, top[0])):
+            continue
+        explained = [what(cands, f) for f in top]
+        ratio = _shaft_ratio(y, fs, at, shaft_line)
+        if ratio is None or ratio >= 1.0 / SHAFT_LINE_MARGIN:
+            return SpectralVerdict(True, None, top, explained, shown, res, ratio, rpm)
+        if weak is None:
+            reason = (
+                f"its {at['shaft'][2]:.3g} Hz shaft line is {1 / ratio:.3g} times weaker "
+                "than the machine's unbalance alone makes it"
+                + (
+                    ": a record in g read as m/s^2 is 9.8 times too small (--units g)"
+                    if 5.0 < 1 / ratio < 20.0
+                    else ""
+                )
+            )
+            weak = SpectralVerdict(False, reason, top, explained, shown, res, ratio, rpm)
+    if weak is not None:
+        return weak
+
+    cands = _candidates(fund)
+    explained = [what(cands, f) for f in top]
+    has_fundamental = any(what(cands, float(f), True) for f in lines)
+    ratio = _shaft_ratio(y, fs, fund, shaft_line)
+    nominal = _nominal(machine, speed_rpm or float(np.mean(machine["speed_rpm_range"])))
+    machine_text = (
+        f"shaft {nominal.shaft:.3g} Hz, BPFO {nominal.bpfo:.3g} Hz, BPFI {nominal.bpfi:.3g} Hz"
+    )
+    strongest = ", ".join(f"{f:.4g}" for f in top[:3])
+    if explained[0] is None:
+        reason = (
+            f"its strongest envelope lines ({strongest} Hz) are not the lines of the model's "
+            f"machine ({machine_text})"
+        )
+    elif not has_fundamental:
+        reason = (
+            f"its envelope spectrum holds none of the model's machine's fundamental lines "
+            f"({machine_text}); its strongest lines are at {strongest} Hz"
+        )
+    else:
+        speeds = _trial_speeds(machine, None)
+        reason = (
+            f"its lines are the model's machine's only at different shaft speeds: no one speed "
+            f"from {speeds[0]:.4g} to {speeds[-1]:.4g} r/min makes its strongest line "
+            f"({top[0]:.4g} Hz) and a fundamental line both the machine's (give --rpm)"
+        )
+    return SpectralVerdict(False, reason, top, explained, shown, res, ratio)
+
+
+def line_amplitude(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> np.ndarray:
+    """Amplitude (peak, the signal's unit) of the strongest line in [f_lo, f_hi] of each
+    channel of ``x`` (samples, channels): Hann window, amplitude-corrected."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 1:
+        x = x[:, None]
+    n = x.shape[0]
+    w = np.hanning(n)
+    spec = np.abs(np.fft.rfft((x - x.mean(axis=0)) * w[:, None], axis=0)) * 2.0 / w.sum()
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    res = fs / n
+    band = (f >= f_lo - res) & (f <= f_hi + res)
+    return spec[band].max(axis=0) if band.any() else np.zeros(x.shape[1])
+
+
+def _shaft_ratio(
+    y: np.ndarray, fs: float, fund: dict[str, tuple], shaft_line: dict[str, Any] | None
+) -> float | None:
+    if not shaft_line:
+        return None
+    ref = np.asarray(shaft_line.get("amplitude_m_s2") or [], dtype=float)
+    if ref.size != (y.shape[1] if y.ndim == 2 else 1) or not (ref > 0).all():
+        return None
+    lo, hi, _ = fund["shaft"]
+    amp = line_amplitude(y, fs, lo, hi)
+    # The unbalance force grows with the square of the speed: the reference is at the slowest
+    # trained speed, the record may turn up to the margin slower.
+    slowest = float(shaft_line["speed_rpm"]) * (1 - SPEED_MARGIN)
+    scale = (slowest / float(shaft_line["speed_rpm"])) ** 2
+    return float(np.max(amp / (ref * scale)))
+
+
+def shaft_line_reference(machine: dict[str, Any], channels, fs: float) -> dict[str, Any] | None:
+    """The 1x shaft line amplitude (m/s^2, per channel) of the healthy machine at its slowest
+    trained speed: :data:`MIN_REVOLUTIONS` turns simulated from the checkpoint's config, no
+    fault, no wear, no noise. None where the machine or a channel is unknown."""
+    from antpoint.physics.dofs import DOF_NAMES
+    from antpoint.physics.simulate import simulate
+
+    config = machine.get("config") if machine else None
+    speeds = machine.get("speed_rpm_range") if machine else None
+    if not config or not speeds or not all(c in DOF_NAMES for c in channels):
+        return None
+    rpm = float(min(speeds))
+    seconds = MIN_REVOLUTIONS * 60.0 / rpm
+    cfg = {
+        **config,
+        "faults": [],
+        "wear": {**config.get("wear", {}), "hours": 0.0},
+        "operation": {**config["operation"], "speed_rpm": rpm},
+        "simulation": {**config["simulation"], "duration": seconds, "fs": fs},
+    }
+    result = simulate(cfg, threads=1)
+    acc = result.acceleration[:, [DOF_NAMES.index(c) for c in channels]]
+    shaft = rpm / 60.0
+    amp = line_amplitude(acc, fs, shaft * 0.99, shaft * 1.01)
+    return {
+        "speed_rpm": rpm,
+        "seconds": seconds,
+        "channels": list(channels),
+        "amplitude_m_s2": [float(a) for a in amp],
+        "how": "healthy machine simulated from the checkpoint's config: no fault, no wear, "
+        "no noise",
+    }
