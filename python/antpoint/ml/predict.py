@@ -163,7 +163,11 @@ class Prediction:
                 f"more than {BOX_RECORD_FRACTION:.0%} of the windows flagged"
                 if verdict is not None and verdict.method == "box"
                 else "more than 25 % of the windows flagged"
-                + ("" if verdict is None or verdict.noise is None else ", or 90 % buried in noise")
+                + (
+                    ""
+                    if verdict is None or verdict.noise is None
+                    else ", or more than 90 % buried in noise"
+                )
             ),
             "windows_unlike_training": _count(verdict.unlike if verdict else None),
             "windows_at_unseen_level": _count(verdict.level if verdict else None),
