@@ -47,8 +47,12 @@ def test_model_info_gives_the_machine(capsys, trained_model):
     assert 280 <= low < high <= 320
     assert info["bearing"]["n_balls"] == 22  # the antenna preset's bearing
     assert info["input"] == "features" and info["log_rms"] is False
+    detector = info["detector"]
+    assert detector["method"] == "knn+level+flatness" and detector["version"] == 2
+    assert 0 <= detector["noise_false_alarm"] <= 1 and detector["n_heldout"] > 0
     code, out, _ = run(capsys, "model", "info", path)
     assert code == 0 and "speeds seen" in out and "left_outer_y (m/s^2)" in out
+    assert "buried in noise" in out
     assert "the ten features per frame" in out
 
 

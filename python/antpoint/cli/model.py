@@ -89,12 +89,24 @@ def info(
             "experts",
             ", ".join(f"{k} ({', '.join(v)})" for k, v in out["experts"].items()) or "-",
         ),
+        ("detector", _detector_text(out["detector"])),
         ("extensions", ", ".join(out["extensions"]) or "-"),
         ("written by", f"antpoint {out['antpoint_version']} (format {out['format_version']})"),
     ]
     for k, v in rows:
         t.add_row(k, v)
     Console().print(t)
+
+
+def _detector_text(d: dict | None) -> str:
+    if not d:
+        return "none (the box check on the training ranges)"
+    rate, noise = d.get("window_false_alarm"), d.get("noise_false_alarm")
+    rates = "-" if rate is None else f"{rate:.2%} (tests 1-2)"
+    if noise is not None:
+        rates += f", {noise:.2%} (buried in noise)"
+    held = d.get("n_heldout")
+    return f"{d.get('method')}; false alarms on {held} held-out training windows: {rates}"
 
 
 def _inputs_text(out: dict) -> str:

@@ -51,4 +51,16 @@ def model_info(path: Path) -> dict[str, Any]:
             kind: info.get("subsets", [])
             for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
         },
+        "detector": _detector(h.get("extensions", {}).get("ood")),
+    }
+
+
+def _detector(ood: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The out-of-distribution detector's tests and measured false-alarm rates (docs/trust.md),
+    or None for a checkpoint without it."""
+    if not ood:
+        return None
+    return {
+        k: ood.get(k)
+        for k in ("version", "method", "window_false_alarm", "noise_false_alarm", "n_heldout")
     }
