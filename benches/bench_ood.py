@@ -43,6 +43,7 @@ import numpy as np
 
 from antpoint.ml.checkpoint import load_model
 from antpoint.ml.predict import predict_record
+from antpoint.physics.simulate import add_noise
 from antpoint.signal.units import STANDARD_GRAVITY
 
 REPO = Path(__file__).resolve().parents[1]
@@ -113,17 +114,6 @@ def local_noise(
         variance += ((floor_g or 0.0) * STANDARD_GRAVITY) ** 2
         out[:, c] = x[:, c] + np.sqrt(variance) * rng.standard_normal(len(x))
     return out
-
-
-def whole_noise(x: np.ndarray, snr_db: float | None, rng, floor_g: float | None = None):
-    """Noise at ``snr_db`` below the whole record's power (per channel), and the floor."""
-    if snr_db is None and not floor_g:
-        return x
-    variance = np.zeros(x.shape[1])
-    if snr_db is not None:
-        variance = x.var(axis=0) / 10 ** (snr_db / 10)
-    variance = variance + ((floor_g or 0.0) * STANDARD_GRAVITY) ** 2
-    return x + np.sqrt(variance) * rng.standard_normal(x.shape)
 
 
 def cwru_records(channels: int) -> list[tuple[str, np.ndarray, float]]:
@@ -246,7 +236,7 @@ def main() -> None:
             [classify(model, x, fs, None) for x in noisy],
             "<=1%",
         )
-        whole = [whole_noise(r["signal"], r["snr_db"], rng, r["floor_g"]) for r in records]
+        whole = [add_noise(r["signal"], r["snr_db"], rng, r["floor_g"]) for r in records]
         out["heldout_whole_noise"] = summarise(
             "heldout_whole_noise",
             [classify(model, x, fs, r["speed"]) for x, r in zip(whole, records)],

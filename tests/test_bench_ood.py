@@ -45,12 +45,12 @@ def test_records_of_a_fixed_spec_keep_its_speed_and_noise(bench):
     assert {r["snr_db"] for r in records} == {20.0} and {r["floor_g"] for r in records} == {None}
 
 
-def test_the_noise_holds_the_floor_and_the_snr(bench):
+def test_the_local_noise_holds_the_floor_and_the_snr(bench):
     rng = np.random.default_rng(0)
     silent = np.zeros((20_000, 2))
     floor = bench.local_noise(silent, None, 200, rng, floor_g=1e-3)
     assert floor.std(axis=0) == pytest.approx(1e-3 * STANDARD_GRAVITY, rel=0.03)
-    tone = np.sin(np.arange(20_000) * 0.3)[:, None]  # power 0.5
-    noisy = bench.whole_noise(tone, 20.0, rng)
-    assert (noisy - tone).var() == pytest.approx(0.5 / 100, rel=0.05)
+    tone = np.sin(2 * np.pi * np.arange(20_000) / 20)[:, None]  # power 0.5 in every 200 samples
+    noisy = bench.local_noise(tone, 20.0, 200, rng)
+    assert (noisy - tone)[200:-200].var() == pytest.approx(0.5 / 100, rel=0.05)
     assert bench.local_noise(tone, None, 200, rng) is tone  # nothing to add

@@ -71,16 +71,14 @@ def test_the_detector_threshold_and_its_measured_rate():
 
 
 def _rings(n: int, rng, noise) -> np.ndarray:
-    """(n, 200, 2) windows of a decaying 2.5 kHz ring struck every 5 ms at random phase, with
-    white noise of this RMS (one figure, or one per window) against a ring of amplitude 1."""
-    out = np.empty((n, 200, 2))
+    """(n, 200, 2) windows of the fixtures' decaying 3 kHz impacts every 5 ms from a random
+    start, with white noise of this RMS (one figure, or one per window) on each channel."""
+    from ml_fixtures import impact_train
+
     rms = np.broadcast_to(noise, (n,))
+    out = np.empty((n, 200, 2))
     for i in range(n):
-        x = np.zeros(200)
-        for start in range(int(rng.integers(50)), 200, 50):
-            t = np.arange(200 - start)
-            x[start:] += np.exp(-t / 12.0) * np.sin(2 * np.pi * 0.25 * t)
-        out[i] = x[:, None] + rms[i] * rng.normal(size=(200, 2))
+        out[i] = impact_train(1.0, 50, rng)[:, None] + rms[i] * rng.normal(size=(200, 2))
     return out
 
 

@@ -243,7 +243,7 @@ class WindowDetector:
         try:
             values = {k: np.asarray(arrays[f"ood/{k}"]) for k in cls.ARRAYS}
             info = {k: v for k, v in ext.items()}
-            noise = ext.get("noise_threshold_flatness") if ext["version"] >= 2 else None
+            noise = ext.get("noise_threshold_flatness")  # absent in version 1
             return cls(
                 **values,
                 joint_threshold=float(ext["joint_threshold"]),

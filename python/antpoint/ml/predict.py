@@ -48,7 +48,12 @@ from antpoint.ml.ood import (
     record_out_of_distribution,
 )
 from antpoint.ml.predictor import Model, predict_with_heads
-from antpoint.ml.spectral_check import SpectralVerdict, spectral_check, spectral_minimum_s
+from antpoint.ml.spectral_check import (
+    SPEED_MARGIN,
+    SpectralVerdict,
+    spectral_check,
+    spectral_minimum_s,
+)
 from antpoint.physics.pointing import (
     delta_a_exact_arcsec,
     delta_a_first_order_arcsec,
@@ -232,11 +237,6 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, fl
             f"model's {fs_out:g} Hz"
         )
     return y, achieved, warning
-
-
-#: A record's speed may lie this fraction outside the speeds the model was trained at: the cage
-#: slip alone moves the fault lines 1-2 %.
-SPEED_MARGIN = 0.02
 
 
 def check_speed(
@@ -498,8 +498,8 @@ def predict_record(
         interval,
         cal_info,
         ood.get("window_false_alarm"),
+        noise_false_alarm=ood.get("noise_false_alarm"),
     )
-    result.noise_false_alarm = ood.get("noise_false_alarm")
     buried = noise_warning(verdict)
     if buried is not None:
         warnings.append(buried)

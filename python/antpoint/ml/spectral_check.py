@@ -23,9 +23,11 @@ MIN_REVOLUTIONS = 5.0
 
 #: A line of the envelope spectrum: a local maximum this far (dB) above the running median.
 LINE_DB = 15.0
-#: Cage slip allowed for the lines that follow the cage (the training draws 0-2 %).
+#: Cage slip allowed for the lines that follow the cage (`paper` draws 0-2 %; `paper-robust`
+#: draws 0-4 %, and its held-out records pass: docs/trust.md).
 SLIP_MAX = 0.03
-#: Shaft speeds this fraction beyond the trained range still count (as ``check_speed``).
+#: Shaft speeds this fraction beyond the trained range still count, here and in predict's
+#: ``check_speed``: the cage slip alone moves the fault lines 1-2 %.
 SPEED_MARGIN = 0.02
 #: Orders of each fundamental that may be the record's strongest line.
 MAX_ORDER = 4
@@ -248,10 +250,8 @@ def spectral_check(
     weak: SpectralVerdict | None = None
     for rpm in _trial_speeds(machine, speed_rpm):
         at = _fundamentals(machine, rpm)
-        bands = np.array([(lo, hi) for lo, hi, _ in at.values()])
-        has_fund = (lines[:, None] >= bands[:, 0] - tol) & (lines[:, None] <= bands[:, 1] + tol)
         cands = _candidates(at)
-        if not (has_fund.any() and what(cands, top[0])):
+        if not (what(cands, top[0]) and any(what(cands, float(f), True) for f in lines)):
             continue
         explained = [what(cands, f) for f in top]
         ratio = _shaft_ratio(y, fs, at, shaft_line)

@@ -126,12 +126,6 @@ def render_html(report: Report) -> str:
             "windows outside it",
             f"{pred['out_of_distribution_windows']} of {pred['windows']}",
         ],
-        *(
-            [["windows buried in noise", f"{buried} of {pred['windows']}"]]
-            if (buried := (pred.get("out_of_distribution") or {}).get("windows_buried_in_noise"))
-            is not None
-            else []
-        ),
         [
             "shaft speed",
             f"{_fmt(rec['speed_rpm'])} r/min ({escape(str(rec['speed_source']))}), "
@@ -144,6 +138,9 @@ def render_html(report: Report) -> str:
             ),
         ],
     ]
+    buried = (pred.get("out_of_distribution") or {}).get("windows_buried_in_noise")
+    if buried is not None:  # a detector with the noise test
+        trust_rows.insert(2, ["windows buried in noise", f"{buried} of {pred['windows']}"])
     trust_rows += [["reason", escape(r)] for r in reasons]
     trust_rows += [["warning", escape(w)] for w in pred.get("warnings", [])]
     parts.append(_table(["check", "result"], trust_rows, left=2))
