@@ -53,14 +53,16 @@ CWRU_FS = {"97": 48_000.0, "105": 12_000.0, "130": 12_000.0}
 
 def heldout_records(model, n: int, duration: float, seed: int) -> list[dict]:
     """Clean records of the model's spec (another seed), with their machine state: each at its
-    own shaft speed, and with the noise its spec gives a case (fixed, or drawn per record from
-    the spec's ranges, as a domain-randomised spec draws it)."""
+    own shaft speed, and with the noise its spec gives a case (fixed, or the case's own draw
+    from the spec's ranges, as a domain-randomised spec's dataset would draw it)."""
     from antpoint.dataset.chunk import compute_chunk
+    from antpoint.dataset.sampling import random_state
     from antpoint.dataset.spec import NOISE_KEYS, load_spec, with_seed
 
     name = model.machine.get("spec") or "paper"
     spec = with_seed(load_spec(name), seed)
-    rng = np.random.default_rng([seed, 0x0D])
+    # Simulated without the noise draws (the chunk would add them over the whole record);
+    # each case's draws are taken apart, from the spec's own sampler.
     clean = dataclasses.replace(
         spec,
         duration=duration,
@@ -71,17 +73,16 @@ def heldout_records(model, n: int, duration: float, seed: int) -> list[dict]:
     )
     nominal = float(spec.machine["operation"]["speed_rpm"])
     out = []
+    drawn_spec = dataclasses.replace(clean, random=spec.random)
     for sub in clean.subsets:
         chunk = compute_chunk(clean, sub.name, 0, n, threads=None)
         cols = [spec.channels.index(c) for c in model.spec.channels]
         speeds = chunk.params.get("operation.speed_rpm")
+        drawn = random_state(drawn_spec, drawn_spec.subset(sub.name), np.arange(n))
         for i in range(n):
             if chunk.status[i] != 0:
                 continue
-            snr, floor = (
-                float(rng.uniform(*spec.random[k])) if k in spec.random else None
-                for k in NOISE_KEYS
-            )
+            snr, floor = (float(drawn[k][i]) if k in drawn else None for k in NOISE_KEYS)
             out.append(
                 {
                     "subset": sub.name,
