@@ -218,6 +218,103 @@ def test_a_record_of_the_machine_at_any_trained_speed_fits_one_speed(rpm):
     assert verdict.speed_rpm is not None and 225.0 * 0.98 <= verdict.speed_rpm <= 375.0 * 1.02
 
 
+def _antenna_machine(speeds, eccentricity=None):
+    from antpoint.physics.config import load_config
+    from antpoint.physics.simulate import bearing_summary
+
+    config = load_config("antenna")
+    ranges = {"structure.unbalance_eccentricity": eccentricity} if eccentricity else {}
+    return config, {
+        "config": config,
+        "bearing": bearing_summary(config),
+        "speed_rpm_range": speeds,
+        "config_ranges": ranges,
+    }
+
+
+def _healthy_record(config, rpm: float, eccentricity: float, seconds: float = 2.0):
+    from antpoint.physics.dofs import DOF_NAMES
+    from antpoint.physics.simulate import simulate
+
+    cfg = {
+        **config,
+        "faults": [],
+        "wear": {**config.get("wear", {}), "hours": 0.0},
+        "operation": {**config["operation"], "speed_rpm": rpm},
+        "structure": {**config["structure"], "unbalance_eccentricity": eccentricity},
+        "simulation": {**config["simulation"], "duration": seconds, "fs": 10_000.0},
+    }
+    return simulate(cfg, threads=1).acceleration[:, [DOF_NAMES.index("left_outer_y")]]
+
+
+def test_the_shaft_line_reference_is_the_weakest_unbalance_at_each_speed():
+    """Below the support's first resonance the unbalance's 1x acceleration is e w^4: the
+    force m e w^2 over a stiffness, times w^2. The reference holds the weakest drawn
+    unbalance at both ends of the speeds the check accepts."""
+    from antpoint.ml.spectral_check import SPEED_MARGIN, _weakest_line, shaft_line_reference
+
+    config, wide = _antenna_machine([225.0, 375.0], [5e-5, 2e-4])
+    ref = shaft_line_reference(wide, ["left_outer_y"], 10_000.0)
+    assert ref is not None and ref["spans"] == {"structure.unbalance_eccentricity": [5e-5, 2e-4]}
+    assert ref["speeds_rpm"] == pytest.approx(
+        [225.0 * (1 - SPEED_MARGIN), 375 * (1 + SPEED_MARGIN)]
+    )
+    (a0,), (a1,) = ref["weakest_m_s2"]
+    exponent = math.log(a1 / a0) / math.log(ref["speeds_rpm"][1] / ref["speeds_rpm"][0])
+    assert exponent == pytest.approx(4.0, abs=0.2)
+    # Linear in the eccentricity: the machine at its config's 0.1 mm gives twice the weakest.
+    _, fixed = _antenna_machine([225.0, 375.0])
+    nominal = shaft_line_reference(fixed, ["left_outer_y"], 10_000.0)
+    assert nominal is not None
+    assert nominal["weakest_m_s2"][1][0] / a1 == pytest.approx(2.0, rel=0.02)
+    assert _weakest_line(ref, 300.0)[0] == pytest.approx(
+        a0 * (300 / ref["speeds_rpm"][0]) ** exponent, rel=1e-9
+    )
+
+
+def test_the_machine_records_the_configuration_its_spec_drew(tmp_path):
+    """Each drawn ``section.key`` of the training cases, over the training split only: the
+    machines the shaft line's reference must span (the speed has its own range)."""
+    import h5py
+
+    from antpoint.ml.data import load_dataset
+    from ml_fixtures import write_dataset
+
+    path = write_dataset(tmp_path / "drawn.h5")
+    rng = np.random.default_rng(0)
+    with h5py.File(path, "a") as f:
+        for name in ("S1", "S2"):
+            n = f[name].attrs["n_cases"]
+            f[f"{name}/params/structure.unbalance_eccentricity"] = rng.uniform(5e-5, 2e-4, n)
+    data = load_dataset(path, "all", channels=("left_outer_y",))
+    drawn = np.concatenate(
+        [s.params["structure.unbalance_eccentricity"][s.train] for s in data.subsets.values()]
+    )
+    assert data.machine["config_ranges"] == {
+        "structure.unbalance_eccentricity": [drawn.min(), drawn.max()]
+    }  # tone_amplitude and the other plain parameters are not configuration keys
+
+
+@pytest.mark.parametrize("rpm", [230.0, 370.0])
+def test_a_record_read_in_the_wrong_unit_has_too_weak_a_shaft_line(rpm):
+    """A healthy record of the weakest unbalance at either end of a wide speed range is the
+    machine's; the same record in g read as m/s^2 is 9.8 times too weak at its speed. Scaled
+    from the slowest speed by w^2 only (the version-1 reference), the fast one would pass."""
+    from antpoint.ml.spectral_check import shaft_line_reference
+
+    config, wide = _antenna_machine([225.0, 375.0], [5e-5, 2e-4])
+    ref = shaft_line_reference(wide, ["left_outer_y"], 10_000.0)
+    x = _healthy_record(config, rpm, 5e-5)
+    own = spectral_check(x, 1e4, wide, rpm, ref)
+    assert own is not None and own.consistent, own and own.reason
+    assert own.shaft_line_ratio is not None and 0.9 < own.shaft_line_ratio < 1.5
+    wrong = spectral_check(x / 9.80665, 1e4, wide, rpm, ref)
+    assert wrong is not None and not wrong.consistent and "--units g" in str(wrong.reason)
+    old = {"speed_rpm": ref["speed_rpm"], "amplitude_m_s2": ref["amplitude_m_s2"]}
+    before = spectral_check(x / 9.80665, 1e4, wide, rpm, old)
+    assert before is not None and before.consistent == (rpm > 300.0)
+
+
 def test_lines_that_need_two_shaft_speeds_are_not_the_machines():
     """CWRU 130 (an outer race fault on a motor rig at 1797 r/min): over 225-375 r/min its
     strongest line passes for 2xBPFO at one speed and another line for a fundamental at

@@ -269,7 +269,24 @@ def machine_of(f, where: str, subsets: dict[str, Subset]) -> dict:
         "config_sha256": config_sha256(config),
         "bearing": bearing_summary(config),
         "speed_rpm_range": [low, high],
+        "config_ranges": _config_ranges(subsets),
     }
+
+
+def _config_ranges(subsets: dict[str, Subset]) -> dict[str, list[float]]:
+    """[low, high] over the training cases of each configuration key the spec draws
+    (``section.key``; the speed has ``speed_rpm_range``): the machines the model saw."""
+    ranges: dict[str, list[float]] = {}
+    for s in subsets.values():
+        for key, values in s.params.items():
+            if "." not in key or key == "operation.speed_rpm" or s.train.size == 0:
+                continue
+            v = np.asarray(values)[s.train]
+            lo, hi = float(v.min()), float(v.max())
+            if key in ranges:
+                lo, hi = min(lo, ranges[key][0]), max(hi, ranges[key][1])
+            ranges[key] = [lo, hi]
+    return ranges
 
 
 def _load_subset(p: Path, g, name: str, channels, targets) -> tuple[Subset, float]:

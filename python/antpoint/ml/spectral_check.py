@@ -33,8 +33,9 @@ SPEED_MARGIN = 0.02
 MAX_ORDER = 4
 #: The inner-race orders whose shaft sidebands (the load zone modulates them) may be strongest.
 MAX_SIDEBAND_ORDER = 2
-#: The record's shaft line may be this many times below the unbalance's before it is flagged.
-SHAFT_LINE_MARGIN = 3.0
+#: The record's shaft line may be this many times below the weakest trained unbalance's
+#: before it is flagged (held-out records of `paper-robust` reach 1.14 of it, docs/trust.md).
+SHAFT_LINE_MARGIN = 2.0
 #: Without the record's speed its lines are tried at speeds this fraction apart over the
 #: trained range: each speed's lines are widened by half a percent (as for a given speed),
 #: so the steps leave no gap.
@@ -54,8 +55,9 @@ class SpectralVerdict:
     explained: list[str | None]  # what each is, or None
     fundamentals_hz: dict[str, list[float]]  # the machine's lines searched, low..high
     resolution_hz: float
-    #: The record's 1x shaft line over the one the healthy machine's unbalance alone gives
-    #: (the largest over the channels); None where the checkpoint has no reference.
+    #: The record's 1x shaft line over the weakest the trained machines' unbalance gives at
+    #: the verdict's speed (the largest over the channels); None where the checkpoint has no
+    #: reference, or no speed explains the lines.
     shaft_line_ratio: float | None = None
     #: A shaft speed at which the lines are the machine's: the given one, or the lowest of the
     #: trained range that explains them (not an estimate of the record's speed: over a wide
@@ -254,19 +256,20 @@ def spectral_check(
         if not (what(cands, top[0]) and any(what(cands, float(f), True) for f in lines)):
             continue
         explained = [what(cands, f) for f in top]
-        ratio = _shaft_ratio(y, fs, at, shaft_line)
+        ratio = _shaft_ratio(y, fs, at, shaft_line, rpm)
         if ratio is None or ratio >= 1.0 / SHAFT_LINE_MARGIN:
             return SpectralVerdict(True, None, top, explained, shown, res, ratio, rpm)
         if weak is None:
-            reason = (
-                f"its {at['shaft'][2]:.3g} Hz shaft line is {1 / ratio:.3g} times weaker "
-                "than the machine's unbalance alone makes it"
-                + (
-                    ": a record in g read as m/s^2 is 9.8 times too small (--units g)"
-                    if 5.0 < 1 / ratio < 20.0
-                    else ""
+            line = f"its {at['shaft'][2]:.3g} Hz shaft line"
+            if ratio > 0:
+                reason = (
+                    f"{line} is {1 / ratio:.3g} times weaker than the weakest unbalance the "
+                    f"model learnt gives at {rpm:.4g} r/min"
                 )
-            )
+                if 1 / ratio < 20.0:
+                    reason += ": a record in g read as m/s^2 is 9.8 times too small (--units g)"
+            else:
+                reason = f"{line} is missing, where every machine the model learnt has one"
             weak = SpectralVerdict(False, reason, top, explained, shown, res, ratio, rpm)
     if weak is not None:
         return weak
@@ -274,7 +277,7 @@ def spectral_check(
     cands = _candidates(fund)
     explained = [what(cands, f) for f in top]
     has_fundamental = any(what(cands, float(f), True) for f in lines)
-    ratio = _shaft_ratio(y, fs, fund, shaft_line)
+    ratio = _shaft_ratio(y, fs, fund, shaft_line, speed_rpm)
     nominal = _nominal(machine, speed_rpm or float(np.mean(machine["speed_rpm_range"])))
     machine_text = (
         f"shaft {nominal.shaft:.3g} Hz, BPFO {nominal.bpfo:.3g} Hz, BPFI {nominal.bpfi:.3g} Hz"
@@ -316,26 +319,60 @@ def line_amplitude(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> np.nda
 
 
 def _shaft_ratio(
-    y: np.ndarray, fs: float, fund: dict[str, tuple], shaft_line: dict[str, Any] | None
+    y: np.ndarray,
+    fs: float,
+    fund: dict[str, tuple],
+    shaft_line: dict[str, Any] | None,
+    rpm: float | None,
 ) -> float | None:
+    """The record's 1x line over the weakest the trained machines give at ``rpm`` (the
+    largest over the channels); None without a reference or a speed to read it at."""
     if not shaft_line:
         return None
-    ref = np.asarray(shaft_line.get("amplitude_m_s2") or [], dtype=float)
-    if ref.size != (y.shape[1] if y.ndim == 2 else 1) or not (ref > 0).all():
+    channels = y.shape[1] if y.ndim == 2 else 1
+    if "speeds_rpm" in shaft_line:
+        if rpm is None:
+            return None
+        weakest = _weakest_line(shaft_line, rpm)
+    else:
+        # A checkpoint from before the two-speed reference holds the config's own unbalance
+        # at the slowest speed, read with the speed squared and flagged under a third of it:
+        # two thirds of it as the weakest keeps that threshold.
+        nominal = np.asarray(shaft_line.get("amplitude_m_s2") or [], dtype=float)
+        slowest = float(shaft_line["speed_rpm"]) * (1 - SPEED_MARGIN)
+        weakest = nominal * (slowest / float(shaft_line["speed_rpm"])) ** 2 * (2.0 / 3.0)
+    if weakest.size != channels or not (weakest > 0).all():
         return None
     lo, hi, _ = fund["shaft"]
-    amp = line_amplitude(y, fs, lo, hi)
-    # The unbalance force grows with the square of the speed: the reference is at the slowest
-    # trained speed, the record may turn up to the margin slower.
-    slowest = float(shaft_line["speed_rpm"]) * (1 - SPEED_MARGIN)
-    scale = (slowest / float(shaft_line["speed_rpm"])) ** 2
-    return float(np.max(amp / (ref * scale)))
+    return float(np.max(line_amplitude(y, fs, lo, hi) / weakest))
+
+
+def _weakest_line(shaft_line: dict[str, Any], rpm: float) -> np.ndarray:
+    """The weakest trained 1x line per channel at ``rpm``: a power law of the speed through
+    the two simulated speeds (the unbalance force grows with the speed squared, and the
+    acceleration of a stiff support with it squared again), held at the ends."""
+    s0, s1 = (float(v) for v in shaft_line["speeds_rpm"])
+    a0, a1 = (np.asarray(a, dtype=float) for a in shaft_line["weakest_m_s2"])
+    if s1 <= s0 or not ((a0 > 0).all() and (a1 > 0).all()):
+        return a0
+    x = math.log(min(max(rpm, s0), s1) / s0) / math.log(s1 / s0)
+    return a0 * (a1 / a0) ** x
+
+
+#: At most this many drawn configuration keys are spanned by the shaft line's reference
+#: (every corner of their ranges is simulated); a spec that draws more gets no reference.
+MAX_REFERENCE_KEYS = 6
 
 
 def shaft_line_reference(machine: dict[str, Any], channels, fs: float) -> dict[str, Any] | None:
-    """The 1x shaft line amplitude (m/s^2, per channel) of the healthy machine at its slowest
-    trained speed: :data:`MIN_REVOLUTIONS` turns simulated from the checkpoint's config, no
-    fault, no wear, no noise. None where the machine or a channel is unknown."""
+    """The weakest 1x shaft line (m/s^2, per channel) the healthy machines of the training
+    give, at the slowest and the fastest speed the check accepts (the trained range widened by
+    :data:`SPEED_MARGIN`): :data:`MIN_REVOLUTIONS` turns simulated from the checkpoint's
+    config at every corner of the configuration ranges its spec drew (the unbalance, say),
+    no fault, no wear, no noise. None where the machine or a channel is unknown, or the spec
+    draws more than :data:`MAX_REFERENCE_KEYS` configuration keys."""
+    import itertools
+
     from antpoint.physics.dofs import DOF_NAMES
     from antpoint.physics.simulate import simulate
 
@@ -343,24 +380,46 @@ def shaft_line_reference(machine: dict[str, Any], channels, fs: float) -> dict[s
     speeds = machine.get("speed_rpm_range") if machine else None
     if not config or not speeds or not all(c in DOF_NAMES for c in channels):
         return None
-    rpm = float(min(speeds))
-    seconds = MIN_REVOLUTIONS * 60.0 / rpm
-    cfg = {
-        **config,
-        "faults": [],
-        "wear": {**config.get("wear", {}), "hours": 0.0},
-        "operation": {**config["operation"], "speed_rpm": rpm},
-        "simulation": {**config["simulation"], "duration": seconds, "fs": fs},
-    }
-    result = simulate(cfg, threads=1)
-    acc = result.acceleration[:, [DOF_NAMES.index(c) for c in channels]]
-    shaft = rpm / 60.0
-    amp = line_amplitude(acc, fs, shaft * 0.99, shaft * 1.01)
+    ranges = {k: v for k, v in (machine.get("config_ranges") or {}).items() if v[1] > v[0]}
+    if len(ranges) > MAX_REFERENCE_KEYS:
+        return None
+    cols = [DOF_NAMES.index(c) for c in channels]
+    edges = (float(min(speeds)) * (1 - SPEED_MARGIN), float(max(speeds)) * (1 + SPEED_MARGIN))
+    corners = list(itertools.product(*ranges.values()))
+    weakest = []
+    for rpm in edges:
+        seconds = MIN_REVOLUTIONS * 60.0 / rpm
+        amps = []
+        for corner in corners:
+            cfg = _with_keys(config, dict(zip(ranges, corner)))
+            cfg = {
+                **cfg,
+                "faults": [],
+                "wear": {**cfg.get("wear", {}), "hours": 0.0},
+                "operation": {**cfg["operation"], "speed_rpm": rpm},
+                "simulation": {**cfg["simulation"], "duration": seconds, "fs": fs},
+            }
+            acc = simulate(cfg, threads=1).acceleration[:, cols]
+            amps.append(line_amplitude(acc, fs, rpm / 60.0 * 0.99, rpm / 60.0 * 1.01))
+        weakest.append([float(a) for a in np.min(amps, axis=0)])
+    nominal = _weakest_line({"speeds_rpm": edges, "weakest_m_s2": weakest}, min(speeds))
     return {
-        "speed_rpm": rpm,
-        "seconds": seconds,
+        "speeds_rpm": list(edges),
+        "weakest_m_s2": weakest,
+        "spans": {k: list(v) for k, v in ranges.items()},
         "channels": list(channels),
-        "amplitude_m_s2": [float(a) for a in amp],
-        "how": "healthy machine simulated from the checkpoint's config: no fault, no wear, "
-        "no noise",
+        # The version-1 reading (before the two speeds): the slowest trained speed's line.
+        "speed_rpm": float(min(speeds)),
+        "amplitude_m_s2": [float(a) for a in nominal],
+        "how": "healthy machine simulated from the checkpoint's config at the corners of its "
+        "drawn configuration ranges: no fault, no wear, no noise",
     }
+
+
+def _with_keys(config: dict[str, Any], values: dict[str, float]) -> dict[str, Any]:
+    """``config`` with each ``section.key`` of ``values`` set."""
+    out = dict(config)
+    for dotted, value in values.items():
+        section, key = dotted.split(".", 1)
+        out[section] = {**out.get(section, {}), key: value}
+    return out
