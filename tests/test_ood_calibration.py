@@ -353,8 +353,13 @@ def test_the_checkpoint_carries_the_calibration_and_the_detector(trained_model):
     ood = p.extensions["ood"]
     assert ood["n_heldout"] > 0 and ood["joint_threshold"] > 0
     assert p.arrays["ood/joint_reference"].shape[0] == ood["n_reference"]
-    # The healthy machine's unbalance line, from a simulation of the checkpoint's machine.
-    assert ood["shaft_line"]["amplitude_m_s2"][0] > 0
+    # The healthy machine's unbalance line, from a simulation of the checkpoint's machine at
+    # both ends of the speeds the check accepts (its dataset draws 280-320 r/min).
+    shaft = ood["shaft_line"]
+    low, high = p.machine["speed_rpm_range"]
+    assert shaft["speeds_rpm"] == pytest.approx([low * 0.98, high * 1.02])
+    assert 0 < shaft["weakest_m_s2"][0][0] < shaft["weakest_m_s2"][1][0]
+    assert p.machine["config_ranges"] == {} and shaft["spans"] == {}
 
 
 def test_an_all_zero_record_is_never_a_negative_error(capsys, tmp_path, trained_model):
