@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -154,6 +155,125 @@ def test_the_intervals_are_calibrated_on_the_mixture(expert_model):
     assert stored["n_calibration"] == labels.size
     assert stored == calibration_of(mixed)
     assert stored != calibration_of(pooled)
+
+
+def test_each_expert_carries_the_interval_of_its_own_predictions(expert_model):
+    """For a record whose kind the user gives (predict --kind): fitted from the expert's own
+    predictions on its subset's calibration part, which it did not fit, and read back from
+    the checkpoint."""
+    from antpoint.ml.calibration import calibrate
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.data import carve_calibration
+
+    model, path, data, config = expert_model
+    loaded = load_model(path)
+    assert loaded.experts is not None
+    for kind, name in (("inner", "S1"), ("outer", "S2"), ("wear", "S3")):
+        sub = data.subsets[name]
+        cal = carve_calibration(sub.train, config.calibration_fraction, config.seed)[1]
+        header = model.extensions["experts"]["kinds"][kind]["calibration"]
+        assert header["n_calibration"] == cal.size
+        expert = loaded.experts.experts[kind]
+        assert expert.calibration is not None and expert.calibration.n.sum() == cal.size
+        # The expert as a model of its own: its predictions, the model's inputs.
+        alone = SimpleNamespace(
+            spec=loaded.spec,
+            targets=loaded.targets,
+            norm=expert.norm,
+            predict_inputs=expert.predict,
+        )
+        refit = calibrate(alone, sub.signals[cal], sub.labels[cal])
+        assert refit is not None
+        prefix = f"experts/{kind}/calibration"
+        assert refit.to_extension(prefix)[0] == header
+    assert (
+        model.extensions["experts"]["kinds"]["inner"]["calibration"]
+        != (model.extensions["calibration"])
+    )
+
+
+def _predict_json(capsys, path, record, *extra):
+    code = main(["predict", "--model", str(path), str(record), "--fs", "10000", "--json",
+                 "--allow-extrapolation", *extra])  # fmt: skip
+    captured = capsys.readouterr()
+    return code, captured
+
+
+def test_predict_with_the_kind_given_is_that_experts_answer(capsys, tmp_path, expert_model):
+    """--kind wear: every window's axis error is the wear expert's, the interval the wear
+    expert's own, and the kind head's reading is still reported beside it."""
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.predict import predict_record
+    from ml_fixtures import case_signals
+
+    _, path, _, _ = expert_model
+    loaded = load_model(path)
+    x = case_signals(1.0, 0.5, np.random.default_rng(3), n=2000)
+    record = tmp_path / "r.csv"
+    header = "left_outer_x,left_outer_y,left_pedestal_y"
+    np.savetxt(record, x, delimiter=",", header=header, comments="")
+    code, captured = _predict_json(capsys, path, record, "--kind", "wear")
+    assert code == 0, captured.err
+    given = json.loads(captured.out)
+    code, captured = _predict_json(capsys, path, record)
+    mixed = json.loads(captured.out)
+    assert given["fault"]["kind_given"] == "wear" and mixed["fault"]["kind_given"] is None
+    assert given["fault"]["probabilities"] == mixed["fault"]["probabilities"]
+    direct = predict_record(loaded, x, 10_000.0, allow_extrapolation=True, kind="wear")
+    assert given["axis_error_arcsec"]["median"] == pytest.approx(
+        direct.as_dict()["axis_error_arcsec"]["median"]
+    )
+    assert loaded.experts is not None
+    expert_alone = np.median(
+        np.maximum(loaded.experts.experts["wear"].predict(_inputs(loaded, x)), 0.0)
+    )
+    assert given["axis_error_arcsec"]["median"] == pytest.approx(expert_alone, rel=1e-6)
+    assert "the wear expert's" in given["calibration"]["calibrated_for"]
+
+
+def _inputs(model, x):
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.predict import cut_windows
+
+    window = model.spec.window_samples
+    return build_inputs(cut_windows(x, window, window // 2), model.spec)
+
+
+def test_a_given_kind_the_kind_head_doubts_is_warned_about():
+    from antpoint.ml.predict import KIND_DOUBT, kind_doubt
+
+    fault = {"kind": "inner", "probability": 0.97, "probabilities": {"wear": 0.01}}
+    assert "reads the record as inner (0.97)" in str(kind_doubt(fault, "wear"))
+    assert kind_doubt({**fault, "probabilities": {"wear": KIND_DOUBT}}, "wear") is None
+    assert kind_doubt(fault, None) is None
+
+
+@pytest.mark.parametrize(
+    ("kind", "model", "match"),
+    [
+        ("none", "experts", "has experts for inner, outer, wear"),
+        ("spall", "experts", "has experts for inner, outer, wear"),
+        ("wear", "plain", "no per-kind experts"),
+    ],
+)
+def test_a_kind_the_model_has_no_expert_for_is_one_line(
+    capsys, tmp_path, expert_model, trained_model, kind, model, match
+):
+    from ml_fixtures import write_csv
+
+    path = expert_model[1] if model == "experts" else trained_model[1]
+    channels = 3 if model == "experts" else 1
+    x = np.random.default_rng(0).normal(size=(2000, channels))
+    record = tmp_path / "r.csv"
+    if channels == 1:
+        write_csv(record, x[:, 0])
+    else:
+        header = "left_outer_x,left_outer_y,left_pedestal_y"
+        np.savetxt(record, x, delimiter=",", header=header, comments="")
+    code, captured = _predict_json(capsys, path, record, "--kind", kind)
+    assert code == 1 and captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and match in lines[0] and "Traceback" not in captured.err
 
 
 def test_a_healthy_subset_built_as_zero_wear_gets_no_expert(kind_dataset):

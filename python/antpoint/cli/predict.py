@@ -41,6 +41,8 @@ Examples:
 
   antpoint predict --model model.pt record_in_g.csv --units g --json
 
+  antpoint predict --model robust.pt record.csv --rpm 300 --kind outer
+
   cat record.csv | antpoint predict --model model.pt - --fs 10000
 
   antpoint predict --model model.pt record.csv --rpm 240 \\
@@ -50,7 +52,8 @@ A speed given by --rpm (or the file) outside the speeds the model was trained at
 unless --allow-extrapolation; without a speed the output says it was not checked. The record's
 unit: --units, else a unit carried by the column names (acc_g, "a [m/s^2]"), else m/s^2
 (docs/trust.md). JSON: axis_error_arcsec has median, p05, p95 and the calibrated interval_90;
-in_distribution with out_of_distribution_reasons.
+in_distribution with out_of_distribution_reasons; fault with the kind the model reads (and
+kind_given, the --kind).
 """
 
 
@@ -102,6 +105,16 @@ def predict_command(
         ),
     ] = False,
     units: RecordUnits = None,
+    kind: Annotated[
+        str | None,
+        typer.Option(
+            "--kind",
+            help="The fault's kind where you know it (inner, outer or wear; from an inspection "
+            "or antpoint envelope): the axis error is then that kind's expert's alone, with its "
+            "own interval (a model trained with --experts).",
+            show_default=False,
+        ),
+    ] = None,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print JSON instead of a table.")
     ] = False,
@@ -150,6 +163,7 @@ def predict_command(
         allow_extrapolation=allow_extrapolation,
         units=unit,
         units_source=unit_source,
+        kind=kind,
     )
     out = result.as_dict()
     out["model"] = str(model_path)
@@ -183,7 +197,12 @@ def predict_command(
         width = fault.get("defect_width_mm")
         console.print(
             f"fault kind: [bold]{fault['kind']}[/] (probability {fault['probability']:.3f})"
-            + (f", defect width {width:.3g} mm" if width is not None else ""),
+            + (f", defect width {width:.3g} mm" if width is not None else "")
+            + (
+                f"; the axis error is the {fault['kind_given']} expert's (--kind)"
+                if fault.get("kind_given")
+                else ""
+            ),
             highlight=False,
         )
     table = Table(title="Pointing error at the median axis error")

@@ -115,7 +115,11 @@ class Calibration:
             out = np.maximum(out, 0.0)
         return out
 
-    def to_extension(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    def to_extension(
+        self, prefix: str = "calibration"
+    ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """Its header and its arrays, named under ``prefix`` (``extensions.calibration`` and
+        ``arrays/calibration/``; an expert's own under ``experts/<kind>/calibration/``)."""
         header = {
             "version": CALIBRATION_VERSION,
             "method": (
@@ -133,7 +137,7 @@ class Calibration:
             "clip_at_zero": self.clip_at_zero,
         }
         arrays = {
-            f"calibration/{k}": np.asarray(getattr(self, k))
+            f"{prefix}/{k}": np.asarray(getattr(self, k))
             for k in self.ARRAYS
             if getattr(self, k) is not None
         }
@@ -141,8 +145,16 @@ class Calibration:
 
     @classmethod
     def from_model(cls, model: Any) -> Calibration | None:
+        """The model's calibration (of its mixture, where it has experts), or None."""
         ext = (getattr(model, "extensions", None) or {}).get("calibration")
-        arrays = getattr(model, "arrays", None) or {}
+        return cls.from_section(ext, getattr(model, "arrays", None) or {})
+
+    @classmethod
+    def from_section(
+        cls, ext: dict[str, Any] | None, arrays: dict[str, np.ndarray], prefix: str = "calibration"
+    ) -> Calibration | None:
+        """A calibration from its header and the arrays named under ``prefix``; None where it
+        is missing, of another version or inconsistent."""
         if not ext or ext.get("version") != CALIBRATION_VERSION:
             return None
         try:
@@ -155,7 +167,7 @@ class Calibration:
                 return None
             if not (np.isfinite(low).all() and np.isfinite(high).all()):
                 return None
-            local = {k: arrays.get(f"calibration/{k}") for k in cls.ARRAYS}
+            local = {k: arrays.get(f"{prefix}/{k}") for k in cls.ARRAYS}
             if any(v is None for v in local.values()):
                 local = dict.fromkeys(cls.ARRAYS)
             return cls(
@@ -248,11 +260,23 @@ def fit_intervals(
     """Fit the calibrated intervals on the calibration part (windows, labels) from the model's
     own predictions, and store them in its extensions (``extensions.calibration``); again
     whenever the predictions change (per-kind experts attached: antpoint.ml.experts)."""
+    cal = calibrate(model, calibration_windows, calibration_labels)
+    if cal is not None:
+        header, cal_arrays = cal.to_extension()
+        model.extensions["calibration"] = header
+        model.arrays.update(cal_arrays)
+
+
+def calibrate(
+    model: Any, calibration_windows: np.ndarray, calibration_labels: np.ndarray
+) -> Calibration | None:
+    """The calibrated interval of ``model``'s own predictions (a model, or one of its experts)
+    on the calibration part; None where the part is empty or too small."""
     from antpoint.ml.inputs import build_inputs
     from antpoint.ml.ood import frame_features
 
     if not calibration_windows.shape[0]:
-        return
+        return None
     name = axis_target(model)
     j = model.targets.index(name)
     inputs = build_inputs(calibration_windows, model.spec)
@@ -261,11 +285,7 @@ def fit_intervals(
     if clip:
         predicted = np.maximum(predicted, 0.0)
     features = frame_features(calibration_windows, model.spec, inputs)
-    cal = fit_calibration(predicted, calibration_labels[:, j], name, clip, features=features)
-    if cal is not None:
-        header, cal_arrays = cal.to_extension()
-        model.extensions["calibration"] = header
-        model.arrays.update(cal_arrays)
+    return fit_calibration(predicted, calibration_labels[:, j], name, clip, features=features)
 
 
 def after_training(

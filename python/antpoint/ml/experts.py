@@ -16,8 +16,10 @@ the same inputs as the pooled network with its own standardisation and target sc
 
 In the checkpoint (docs/model_format.md) the experts are the extension ``experts``:
 ``{"mix": "kind_probability", "kinds": {kind: {"subsets": [...], "hidden": H, "layers": L,
-"training": {...}}}}`` and their arrays ``experts/<kind>/weights/<torch name>`` and
-``experts/<kind>/normalisation/<statistic>``. numpy only: prediction never imports torch.
+"training": {...}, "calibration": {...}}}}`` and their arrays
+``experts/<kind>/weights/<torch name>``, ``experts/<kind>/normalisation/<statistic>`` and
+``experts/<kind>/calibration/<array>`` (the expert's own interval, for a record whose kind the
+user gives: ``predict --kind``). numpy only: prediction never imports torch.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from antpoint.errors import ModelError
+from antpoint.ml.calibration import Calibration
 from antpoint.ml.gru import REGRESSION_HEAD, NumpyGRU
 from antpoint.ml.inputs import Normalisation
 from antpoint.ml.kinds import KINDS, softmax
@@ -46,6 +49,9 @@ class Expert:
 
     network: NumpyGRU
     norm: Normalisation
+    #: Its own calibrated interval (on its subsets' calibration part), for the kind given
+    #: (``predict --kind``); None in checkpoints from before it.
+    calibration: Calibration | None = None
 
     def predict(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
         """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets), arcsec."""
@@ -81,6 +87,11 @@ class Experts:
             out[f"{EXTENSION}/{kind}/normalisation/{k}"] = v
         return out
 
+    def given(self, kind: str, inputs: np.ndarray) -> np.ndarray:
+        """Every window's prediction (n, targets) by the expert of ``kind``, the record's
+        kind as the user knows it (``predict --kind``), whatever the kind head reads."""
+        return self.experts[kind].predict(inputs)
+
     @classmethod
     def from_model(cls, model: Any) -> Experts | None:
         """A model's experts from its extensions and arrays, or None where it has none.
@@ -113,7 +124,10 @@ class Experts:
             }
             try:
                 network = NumpyGRU(weights, int(info["layers"]), (REGRESSION_HEAD,))
-                expert = Expert(network, Normalisation.from_arrays(norm))
+                calibration = Calibration.from_section(
+                    info.get("calibration"), arrays, f"{prefix}calibration"
+                )
+                expert = Expert(network, Normalisation.from_arrays(norm), calibration)
             except (KeyError, TypeError, ValueError) as exc:
                 raise ModelError(f"the {kind} expert is incomplete ({exc})") from None
             except ModelError as exc:

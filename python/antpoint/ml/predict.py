@@ -343,6 +343,7 @@ def predict_record(
     allow_extrapolation: bool = False,
     units: str = MODEL_UNIT,
     units_source: str = "default",
+    kind: str | None = None,
 ) -> Prediction:
     """Predict the axis error of a record and the pointing error it causes.
 
@@ -370,6 +371,10 @@ def predict_record(
     units, units_source : str
         The unit of ``signal`` (``"m/s2"`` or ``"g"``, :mod:`antpoint.signal.units`) and where
         it came from; a record in g is converted to the model's m/s^2.
+    kind : str, optional
+        The fault's kind where the user knows it (``inner``, ``outer`` or ``wear``): the axis
+        error and its interval are then that kind's expert's alone (a model trained with
+        experts), whatever the kind head reads; :func:`check_kind`.
 
     Raises
     ------
@@ -394,6 +399,7 @@ def predict_record(
     if not (math.isfinite(fs) and fs > 0):
         raise ConfigError(f"{source}: the sample rate must be positive, got {fs}")
     check_record_rate(fs, model.spec.fs, source, fs_origin)
+    check_kind(model, kind)
     speed_in_range, speed_warning = check_speed(model, speed_rpm, source, allow_extrapolation)
     elevations = np.asarray(list(elevations_deg), dtype=float)
     if elevations.size == 0:
@@ -422,7 +428,13 @@ def predict_record(
             f"nothing above {fs / 2:g} Hz, where the model was trained with content"
         )
     cal = Calibration.from_model(model)
-    per_window, verdict, quantiles, faults = _predict_blocks(model, y, window, hop, source, x, cal)
+    if kind is not None:  # the expert's own interval (check_kind: the model has it)
+        experts = model.experts
+        assert experts is not None
+        cal = experts.experts[kind].calibration
+    per_window, verdict, quantiles, faults = _predict_blocks(
+        model, y, window, hop, source, x, cal, kind
+    )
     clip = non_negative_targets(model)
     per_window = np.where(clip, np.maximum(per_window, 0.0), per_window)
 
@@ -460,8 +472,14 @@ def predict_record(
             "n_calibration": int(cal.n.sum()),
             "half_width_arcsec": None if q is None else q,
             "calibrated_for": f"one window of {window} samples; the record's interval is its "
-            "median plus and minus the median of its windows' half-widths",
+            "median plus and minus the median of its windows' half-widths"
+            + ("" if kind is None else f"; the {kind} expert's, on its subsets' cases"),
         }
+    elif kind is not None:
+        warnings.append(
+            f"the {kind} expert carries no calibrated interval of its own (a checkpoint from "
+            "before it): interval_90 is null; retrain the model for it"
+        )
     elif ood:  # trained with the calibration step, which found too few cases to calibrate
         warnings.append(
             "the model carries no calibrated interval: its training set held too few "
@@ -513,8 +531,44 @@ def predict_record(
     if faults is not None:
         from antpoint.ml.kinds import record_fault
 
-        result.fault = record_fault(faults)
+        result.fault = {**record_fault(faults), "kind_given": kind}
+        doubt = kind_doubt(result.fault, kind)
+        if doubt is not None:
+            warnings.append(doubt)
     return result
+
+
+#: Below this mean probability of the given kind, predict says the kind head reads the record
+#: otherwise.
+KIND_DOUBT = 0.05
+
+
+def check_kind(model: Model, kind: str | None) -> None:
+    """A ConfigError unless ``kind`` is None or a kind the model has an expert for."""
+    if kind is None:
+        return
+    experts = model.experts
+    if experts is None:
+        raise ConfigError(
+            f"--kind {kind}: the model has no per-kind experts (train it with --experts); its "
+            "one network answers for every kind"
+        )
+    if kind not in experts.experts:
+        have = ", ".join(experts.experts)
+        raise ConfigError(f"--kind {kind!r}: the model has experts for {have}")
+
+
+def kind_doubt(fault: dict, kind: str | None) -> str | None:
+    """A warning where the kind head gives the user's ``kind`` under :data:`KIND_DOUBT`."""
+    if kind is None:
+        return None
+    p = float(fault["probabilities"].get(kind, 0.0))
+    if p >= KIND_DOUBT:
+        return None
+    return (
+        f"--kind {kind}: the kind head gives it {p:.2g} and reads the record as {fault['kind']} "
+        f"({fault['probability']:.2g}); the axis error is the {kind} expert's all the same"
+    )
 
 
 def _predict_blocks(
@@ -525,6 +579,7 @@ def _predict_blocks(
     source: str,
     x: np.ndarray,
     cal: Calibration | None,
+    kind: str | None = None,
 ) -> tuple[np.ndarray, WindowVerdict, np.ndarray | None, FaultOutputs | None]:
     """Predict and check the windows of ``y`` in blocks of BLOCK_WINDOWS; with their
     localized interval half-widths where the calibration has them, and their fault's kind
@@ -549,7 +604,8 @@ def _predict_blocks(
                     f"{source}: values up to {np.abs(x).max():.3g} are too large for the "
                     "features (they overflow); is the record in m/s^2?"
                 )
-            out, raw = predict_with_heads(model, inputs)  # the network once for every head
+            # The network once for every head
+            out, raw = predict_with_heads(model, inputs, kind=kind)
             if not np.isfinite(out).all():
                 raise InputFileError(f"{source}: the model's prediction is not a finite number")
             preds.append(out)

@@ -48,17 +48,20 @@ class Model(Protocol):
 
 
 def predict_with_heads(
-    model: Model, inputs: np.ndarray, batch_size: int = 4096
+    model: Model, inputs: np.ndarray, batch_size: int = 4096, kind: str | None = None
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """One pass of the network over unstandardised sequences (n, steps, n_inputs): the
     predictions (n, targets) in arcsec and every head's raw output (for the kind and width,
-    :func:`antpoint.ml.kinds.fault_outputs`)."""
+    :func:`antpoint.ml.kinds.fault_outputs`). With ``kind`` (one the model has an expert for),
+    the predictions are that expert's alone."""
     if inputs.shape[0] == 0:
         return np.empty((0, len(model.targets))), {}
     raw = model.heads(inputs, batch_size)
     predicted = model.norm.unscale_targets(raw[REGRESSION_HEAD])
     experts = model.experts
-    if experts is not None:  # per-kind experts, mixed by the kind head (antpoint.ml.experts)
+    if experts is not None and kind is not None:
+        predicted = experts.given(kind, inputs)
+    elif experts is not None:  # per-kind experts, mixed by the kind head (antpoint.ml.experts)
         from antpoint.ml.kinds import KIND_HEAD
 
         predicted = experts.mix(predicted, raw[KIND_HEAD], inputs)

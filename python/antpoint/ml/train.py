@@ -45,7 +45,7 @@ import torch
 from antpoint import __version__
 from antpoint.errors import ConfigError
 from antpoint.limits import check_number, check_threads
-from antpoint.ml.calibration import after_training, fit_intervals
+from antpoint.ml.calibration import after_training, calibrate, fit_intervals
 from antpoint.ml.data import (
     CALIBRATION_FRACTION,
     VALIDATION_FRACTION,
@@ -350,7 +350,7 @@ def train_experts(
         if on_stage is not None:
             on_stage(f"expert for {kind} ({', '.join(names)})")
         part = dataclasses.replace(data, subsets={n: data.subsets[n] for n in names})
-        expert, _, _, _ = _fit_network(part, expert_config, on_epoch, on_batch)
+        expert, _, _, cal = _fit_network(part, expert_config, on_epoch, on_batch)
         stored = expert.predictor()  # the weights and statistics as a checkpoint holds them
         arch = expert.net.arch()
         t = expert.meta["training"]
@@ -362,6 +362,13 @@ def train_experts(
             "seconds": float(sum(expert.history["seconds"])),
         }
         model.arrays.update(Experts.arrays_of(kind, stored.weights, stored.norm))
+        # Its own interval, for predict --kind: the expert alone on its subsets' calibration
+        # part, which it did not fit.
+        own = calibrate(stored, cal["x"], cal["y"])
+        if own is not None:
+            header, arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
+            section["kinds"][kind]["calibration"] = header
+            model.arrays.update(arrays)
     model.extensions[EXPERTS_EXTENSION] = section
 
 
