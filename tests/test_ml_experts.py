@@ -373,6 +373,18 @@ def test_train_experts_on_the_command_line_then_predict(capsys, tmp_path, kind_d
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "inner (S1), outer (S2), wear (S3), mixed by the kind" in page.read_text()
+    # The kind given: the report's page and content say whose axis error it shows.
+    given = tmp_path / "given.html"
+    code = main([str(a) for a in [*args[:-1], given, "--allow-extrapolation", "--kind", "outer"]])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "the axis error below is the outer expert" in given.read_text()
+    code = main(
+        [str(a) for a in [*args[:-2], "--json", "--allow-extrapolation", "--kind", "outer"]]
+    )
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert json.loads(captured.out)["prediction"]["fault"]["kind_given"] == "outer"
 
 
 @pytest.mark.parametrize(

@@ -91,6 +91,15 @@ def report_command(
             help="Report a speed outside the model's too (marked as an extrapolation).",
         ),
     ] = False,
+    kind: Annotated[
+        str | None,
+        typer.Option(
+            "--kind",
+            help="The fault's kind where you know it (inner, outer or wear): the axis error is "
+            "that kind's expert's alone (a model trained with --experts).",
+            show_default=False,
+        ),
+    ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --out.")] = False,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print the report's content as JSON.")
@@ -156,6 +165,7 @@ def report_command(
         envelope_channel=envelope_channel,
         allow_extrapolation=allow_extrapolation,
         figures=out is not None,
+        kind=kind,
     )
     if out is not None:
         from antpoint.atomic import atomic_output

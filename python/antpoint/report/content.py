@@ -77,12 +77,15 @@ def build_report(
     envelope_channel: str | None = None,
     allow_extrapolation: bool = False,
     figures: bool = True,
+    kind: str | None = None,
 ) -> Report:
     """Analyse ``record`` with ``model`` and gather what the report shows.
 
     ``bearing`` (geometry keys of :mod:`antpoint.physics.bearings`) defaults to the bearing the
     model learnt. The envelope runs on ``envelope_channel`` (default
     :data:`PREFERRED_ENVELOPE_CHANNEL` when the model reads it, else its first channel).
+    ``kind``, the fault's kind where the user knows it, takes that kind's expert's axis error
+    (:func:`antpoint.ml.predict.predict_record`).
     """
     from antpoint.ml.predict import predict_record
 
@@ -98,6 +101,7 @@ def build_report(
         allow_extrapolation=allow_extrapolation,
         units=record.units,
         units_source=record.units_source,
+        kind=kind,
     )
     predicted = prediction.as_dict()
     geometry = bearing or (model_summary.get("bearing") or {})
@@ -308,6 +312,11 @@ def _assess(
             f"The model reads the record as {fault['kind']} "
             f"({fault.get('probability', 0):.0%} probability{size})."
         )
+        if fault.get("kind_given"):
+            words.append(
+                f"The fault was given as {fault['kind_given']}: the axis error below is the "
+                f"{fault['kind_given']} expert's alone."
+            )
     band = "" if interval is None else f" (90 % interval {interval[0]:.3g}-{interval[1]:.3g}″)"
     words.append(f"The model estimates an elevation-axis error of {median:.3g}″{band}.")
     worst = max(rows, key=lambda r: r["elevation_deg"]) if rows else None

@@ -156,6 +156,10 @@ def render_html(report: Report) -> str:
     fault = pred.get("fault")
     if isinstance(fault, dict) and fault.get("kind"):
         rows.append(["fault kind (model)", f"{escape(fault['kind'])} ({fault['probability']:.0%})"])
+        if fault.get("kind_given"):
+            rows.append(
+                ["fault kind (given: the expert's axis error)", escape(fault["kind_given"])]
+            )
         if fault.get("defect_width_mm") is not None:
             rows.append(["defect width (model)", f"{fault['defect_width_mm']:.2f} mm"])
     parts.append(_table(["quantity", "arcsec"], rows))
