@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.fft import next_fast_len
 
 #: The spectral check needs this many turns of the slowest trained shaft speed.
 MIN_REVOLUTIONS = 5.0
@@ -171,10 +170,7 @@ def envelope_lines(
     if x.ndim == 1:
         x = x[:, None]
     n = x.shape[0]
-    seg = max(16, int(round(seconds * fs)))
-    # A length of small prime factors at or above the one asked for: numpy's FFT of a length
-    # with a large prime factor (26,667 = 3^2 x 2963 for 2.67 s) takes several times longer.
-    seg = min(n, next_fast_len(seg))
+    seg = min(n, max(16, int(round(seconds * fs))))
     hop = seg  # segments side by side (Bartlett): half the transforms of an overlap
     starts = range(0, n - seg + 1, hop)
     window = np.hanning(seg)
