@@ -2,6 +2,7 @@
 at 48 kHz.
 
 Run: python benches/bench_predict.py --model one_channel.pt --model three.pt [--repeat 7]
+     [--kind wear]   (also predict --kind wear, for a model with experts)
 
 For each ``--model`` (repeatable: a one-channel and a three-channel model), writes in a
 temporary folder a 10 s record at 10 kHz of the model's channels as CSV (its healthy machine
@@ -82,6 +83,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--no-memory", action="store_true", help="skip the 60 s at 48 kHz record")
+    ap.add_argument(
+        "--kind", default=None, help="also time predict --kind KIND (models with experts)"
+    )
     args = ap.parse_args()
     print(f"load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -96,14 +100,18 @@ def main() -> None:
             csv = write_csv(folder / f"rec_{len(names)}.csv", x, fs, names)
             cmd = [sys.executable, "-m", "antpoint", "predict", str(csv), "--model", str(path)]
             cmd += ["--json", *extra]
-            times = [run(cmd)[0] for _ in range(args.repeat)]
-            print(
-                f"{path.name}: {args.seconds:g} s at {fs:g} Hz, {len(names)} channel(s), CSV "
-                f"{csv.stat().st_size / 1e6:.1f} MB: best {min(times):.3f} s, median "
-                f"{statistics.median(times):.3f} s wall over {args.repeat} runs, process start "
-                "included",
-                flush=True,
-            )
+            variants = [("", cmd)]
+            if args.kind and model.experts is not None:
+                variants.append((f" --kind {args.kind}", [*cmd, "--kind", args.kind]))
+            for label, command in variants:
+                times = [run(command)[0] for _ in range(args.repeat)]
+                print(
+                    f"{path.name}{label}: {args.seconds:g} s at {fs:g} Hz, {len(names)} "
+                    f"channel(s), CSV {csv.stat().st_size / 1e6:.1f} MB: best {min(times):.3f} s, "
+                    f"median {statistics.median(times):.3f} s wall over {args.repeat} runs, "
+                    "process start included",
+                    flush=True,
+                )
             if not args.no_memory:
                 long = base_record(model, 60.0, 48_000.0)
                 h5 = write_h5(folder / "long.h5", long, 48_000.0, names)

@@ -36,6 +36,10 @@ NOT_RUN = {
         "thirteen minutes on the full robust build above; tests/test_ml_experts.py trains with "
         "--experts on the command line"
     ),
+    "antpoint predict --model robust.pt run.h5 --rpm 300 --kind outer --json": (
+        "needs the robust model above; tests/test_ml_experts.py predicts --kind with experts on "
+        "the command line"
+    ),
     "antpoint dataset build --spec paper --out big.h5 --executor dask "
     "--scheduler tcp://HOST:8786": (
         "needs a Dask scheduler at a placeholder address; tests/test_dataset_dask.py builds on "
