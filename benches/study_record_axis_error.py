@@ -17,11 +17,14 @@ so over a long record the median window of nearly every S1 case is a quiet one, 
 bunch near the healthy level and R^2 says little there; the RMSE still does.
 
 Several ``--model`` are scored on the same records (simulated once), each with the spec it
-was trained on (``--spec``, in the same order; whether a shift lies inside its ranges).
+was trained on (``--spec``, in the same order; whether a shift lies inside its ranges). With
+``--kind-given`` each model with per-kind experts is scored a second time as ``predict
+--kind`` scores a record whose fault kind the user knows: each subset with its own kind's
+expert (a subset of another kind, or none, as without).
 
 Run: python benches/study_record_axis_error.py --model robust.pt [--spec paper-robust]
      [--model paper.pt --spec paper] [--duration 0.1] [--scale 0.1] [--shifts seed,snr10]
-     [--threads 2]
+     [--threads 2] [--kind-given]
      [--json out.json] [--markdown out.md]
 """
 
@@ -76,11 +79,14 @@ def _text(value: float) -> str:
     return "n/a" if np.isnan(value) else f"{value:.3f}"
 
 
-def score(model, records: np.ndarray, labels: np.ndarray, fs: float) -> dict:
-    """R^2 and RMSE of every window and of every record's median."""
+def score(
+    model, records: np.ndarray, labels: np.ndarray, fs: float, kind: str | None = None
+) -> dict:
+    """R^2 and RMSE of every window and of every record's median (with ``kind``, as
+    ``predict --kind`` gives them)."""
     window_pred, record_pred = [], []
     for signal in records:
-        p = predict_record(model, signal, fs, allow_extrapolation=True)
+        p = predict_record(model, signal, fs, allow_extrapolation=True, kind=kind)
         window_pred.append(p.axis_error)
         record_pred.append(float(np.median(p.axis_error)))
     window_pred_a = np.stack(window_pred)
@@ -123,6 +129,11 @@ def main() -> None:
     ap.add_argument("--scale", type=float, default=0.1, help="of the paper's case counts")
     ap.add_argument("--shifts", default="", help="keys of the shifts (default: every one)")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument(
+        "--kind-given",
+        action="store_true",
+        help="also score each model with experts as predict --kind does, given each subset's kind",
+    )
     ap.add_argument("--json", type=Path)
     ap.add_argument("--markdown", type=Path)
     args = ap.parse_args()
@@ -149,14 +160,21 @@ def main() -> None:
             print(f"{shift.text}: the models read other channels; skipped")
             continue
         start = time.perf_counter()
+        runs = [(name, model, trained, False) for name, (model, trained) in models.items()]
+        if args.kind_given:
+            runs += [
+                (f"{name} --kind", model, trained, True)
+                for name, (model, trained) in models.items()
+                if model.experts is not None
+            ]
         scored: dict[str, dict] = {
-            name: {"inside": shift.inside(trained), "subsets": {}}
-            for name, (_, trained) in models.items()
+            name: {"inside": shift.inside(trained), "subsets": {}} for name, _, trained, _ in runs
         }
         for sub in spec.subsets:
             records, labels = simulate_subset(spec, sub.name, window, hop, args.threads)
-            for name, (model, _) in models.items():
-                scored[name]["subsets"][sub.name] = score(model, records, labels, spec.fs)
+            for name, model, _, given in runs:
+                kind = sub.kind if given and sub.kind in model.experts.experts else None
+                scored[name]["subsets"][sub.name] = score(model, records, labels, spec.fs, kind)
         rows[shift.text] = {"key": shift.key, "models": scored}
         print(f"{shift.text}: {time.perf_counter() - start:.0f} s", flush=True)
     table = markdown(rows)
