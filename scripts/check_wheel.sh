@@ -26,4 +26,8 @@ quietly python3 -m antpoint train --dataset "$work/tiny.h5" --out "$work/tiny.pt
     --defect-depth-mm 1 --duration 1 --out rec.h5 > /dev/null
 "$work/venv/bin/antpoint" predict --model "$work/tiny.pt" rec.h5 --rpm 300 --json > predict.json
 "$work/venv/bin/antpoint" report --model "$work/tiny.pt" rec.h5 --rpm 300 --out report.html > /dev/null
+# The kind given: the outer expert alone, read without torch (this tiny model's experts have
+# too few calibration cases for an interval of their own).
+"$work/venv/bin/antpoint" predict --model "$work/tiny.pt" rec.h5 --rpm 300 --kind outer --json > given.json 2> /dev/null
+"$work/venv/bin/python" -c "import json; d = json.load(open('given.json')); assert d['fault']['kind_given'] == 'outer' and (d['calibration'] is None or 'outer expert' in d['calibration']['calibrated_for']), d; print('wheel: predict --kind outer without torch ok, axis error', d['axis_error_arcsec']['median'], 'arcsec, interval', d['axis_error_arcsec']['interval_90'])"
 "$work/venv/bin/python" -c "import json; d = json.load(open('predict.json')); print('wheel: predict --json without torch ok (a model with experts), axis error', d['axis_error_arcsec']['median'], 'arcsec, kind', d['fault']['kind'], '; report', __import__('os').path.getsize('report.html'), 'bytes')"

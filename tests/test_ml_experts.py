@@ -239,6 +239,39 @@ def _inputs(model, x):
     return build_inputs(cut_windows(x, window, window // 2), model.spec)
 
 
+@pytest.mark.parametrize(
+    ("change", "why"),
+    [
+        ("too_few", "too few calibration cases"),  # trained so, the interval stored as null
+        ("older", "a checkpoint from before it"),  # no such key at all
+    ],
+)
+def test_an_expert_without_an_interval_of_its_own_says_why(expert_model, tmp_path, change, why):
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.predict import predict_record
+    from ml_fixtures import case_signals, rewrite_checkpoint
+
+    _, path, _, _ = expert_model
+
+    def header(head):
+        section = head["extensions"]["experts"]["kinds"]["outer"]
+        if change == "too_few":
+            section["calibration"] = None
+        else:
+            del section["calibration"]
+
+    def arrays(stored):
+        for name in [n for n in stored if n.startswith("experts/outer/calibration/")]:
+            del stored[name]
+
+    p = rewrite_checkpoint(path, tmp_path / f"{change}.pt", header=header, arrays=arrays)
+    x = case_signals(1.0, 0.5, np.random.default_rng(3), n=2000)
+    result = predict_record(load_model(p), x, 10_000.0, allow_extrapolation=True, kind="outer")
+    assert result.as_dict()["axis_error_arcsec"]["interval_90"] is None
+    said = [w for w in result.warnings if "no calibrated interval of its own" in w]
+    assert len(said) == 1 and why in said[0] and "outer expert" in said[0]
+
+
 def test_a_given_kind_the_kind_head_doubts_is_warned_about():
     from antpoint.ml.predict import KIND_DOUBT, kind_doubt
 

@@ -476,9 +476,15 @@ def predict_record(
             + ("" if kind is None else f"; the {kind} expert's, on its subsets' cases"),
         }
     elif kind is not None:
+        section = (getattr(model, "extensions", None) or {})["experts"]["kinds"][kind]
+        why = (
+            "its subsets held too few calibration cases for a 90 % interval"
+            if "calibration" in section
+            else "a checkpoint from before it; retrain the model for it"
+        )
         warnings.append(
-            f"the {kind} expert carries no calibrated interval of its own (a checkpoint from "
-            "before it): interval_90 is null; retrain the model for it"
+            f"the {kind} expert carries no calibrated interval of its own ({why}): "
+            "interval_90 is null"
         )
     elif ood:  # trained with the calibration step, which found too few cases to calibrate
         warnings.append(

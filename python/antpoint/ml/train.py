@@ -363,8 +363,9 @@ def train_experts(
         }
         model.arrays.update(Experts.arrays_of(kind, stored.weights, stored.norm))
         # Its own interval, for predict --kind: the expert alone on its subsets' calibration
-        # part, which it did not fit.
+        # part, which it did not fit (null where the part is too small for one).
         own = calibrate(stored, cal["x"], cal["y"])
+        section["kinds"][kind]["calibration"] = None
         if own is not None:
             header, arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
             section["kinds"][kind]["calibration"] = header
