@@ -272,6 +272,32 @@ def test_an_expert_without_an_interval_of_its_own_says_why(expert_model, tmp_pat
     assert len(said) == 1 and why in said[0] and "outer expert" in said[0]
 
 
+def test_the_report_gives_the_inner_experts_answer_where_the_envelope_shows_an_inner_line(
+    capsys, tmp_path, expert_model
+):
+    """An inner race line in the envelope names the expert (the kind head may read an inner
+    spall's quiet stretches as wear); the report then shows that expert's answer beside the
+    mixture's, as predict --kind inner gives it, and not where the kind is given already."""
+    _, path, _, _ = expert_model
+    rec = tmp_path / "inner.h5"
+    simulate = ["simulate", "--preset", "antenna", "--fault", "inner", "--defect-width-mm", "3",
+                "--defect-depth-mm", "0.3", "--duration", "2", "--out", str(rec)]  # fmt: skip
+    assert main(simulate) == 0
+    capsys.readouterr()
+    args = ["report", "--model", str(path), str(rec), "--rpm", "300", "--bearing", "antenna",
+            "--allow-extrapolation", "--json"]  # fmt: skip
+    assert main(args) == 0
+    content = json.loads(capsys.readouterr().out)
+    assert content["diagnosis"]["verdict"] == "inner"
+    code, captured = _predict_json(capsys, path, rec, "--rpm", "300", "--kind", "inner")
+    assert code == 0, captured.err
+    given = json.loads(captured.out)["axis_error_arcsec"]
+    assert content["envelope_kind"] == {"kind": "inner", "axis_error_arcsec": given}
+    assert any("the inner expert estimates" in w for w in content["assessment"]["what_this_means"])
+    assert main([*args, "--kind", "inner"]) == 0
+    assert json.loads(capsys.readouterr().out)["envelope_kind"] is None
+
+
 def test_a_given_kind_the_kind_head_doubts_is_warned_about():
     from antpoint.ml.predict import KIND_DOUBT, kind_doubt
 

@@ -112,7 +112,10 @@ def build_report(
     )
     diagnosis, envelope_report = _diagnose(record, channel, geometry, bearing_name)
     rows = predicted["rows"]
-    assessment = _assess(predicted, diagnosis, rows, budget_arcsec)
+    envelope_kind = None
+    if kind is None and diagnosis.get("verdict") in ENVELOPE_KINDS:
+        envelope_kind = _envelope_kind(model, record, elevations_deg, diagnosis["verdict"])
+    assessment = _assess(predicted, diagnosis, rows, budget_arcsec, envelope_kind)
     content = {
         "title": "Elevation bearing maintenance report",
         "generated_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -134,6 +137,7 @@ def build_report(
         "model": model_summary,
         "diagnosis": diagnosis,
         "prediction": predicted,
+        "envelope_kind": envelope_kind,
         "pointing": {"budget_arcsec": budget_arcsec, "rows": rows},
         "assessment": assessment,
     }
@@ -233,6 +237,39 @@ def _diagnose(
     }, report
 
 
+#: The envelope verdicts specific enough to name the expert: an inner race line. An outer race
+#: line is not: the healthy and the worn antenna bearing show one at BPFO too (the balls
+#: passing the load zone), in 27-30 of 40 records each (docs/learning.md, "The kind given").
+ENVELOPE_KINDS = ("inner",)
+
+
+def _envelope_kind(
+    model: Any, record: Record, elevations_deg: np.ndarray, verdict: str
+) -> dict[str, Any] | None:
+    """The axis error of the expert of the kind the envelope names (``predict --kind``), where
+    the model has that expert; None otherwise."""
+    from antpoint.ml.predict import predict_record
+
+    experts = getattr(model, "experts", None)
+    if experts is None or verdict not in experts.experts:
+        return None
+    given = predict_record(
+        model,
+        record.signal,
+        record.fs,
+        elevations_deg=elevations_deg,
+        source=record.source,
+        fs_origin=record.fs_source,
+        speed_rpm=record.speed_rpm,
+        speed_source=record.speed_source,
+        allow_extrapolation=True,  # the main prediction has already refused what it refuses
+        units=record.units,
+        units_source=record.units_source,
+        kind=verdict,
+    ).as_dict()
+    return {"kind": verdict, "axis_error_arcsec": given["axis_error_arcsec"]}
+
+
 def _budget_elevation(axis_error_arcsec: float, budget_arcsec: float) -> float | None:
     """The elevation (deg) where the exact ΔA reaches the budget: tan E = sin(b) / tan(δ)."""
     rad = math.pi / (180 * 3600)
@@ -248,6 +285,7 @@ def _assess(
     diagnosis: dict[str, Any],
     rows: list[dict[str, Any]],
     budget: float | None,
+    envelope_kind: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The verdict and what it means, in plain words."""
     axis = predicted["axis_error_arcsec"]
@@ -319,6 +357,17 @@ def _assess(
             )
     band = "" if interval is None else f" (90 % interval {interval[0]:.3g}-{interval[1]:.3g}″)"
     words.append(f"The model estimates an elevation-axis error of {median:.3g}″{band}.")
+    if envelope_kind is not None:
+        k = envelope_kind["kind"]
+        given = envelope_kind["axis_error_arcsec"]
+        iv = given.get("interval_90")
+        gband = "" if iv is None else f" (90 % interval {iv[0]:.3g}-{iv[1]:.3g}″)"
+        words.append(
+            f"Given the {k} race fault the envelope shows (predict --kind {k}), the {k} expert "
+            f"estimates {given['median']:.3g}″{gband}. Where noise buries the quiet stretches "
+            "between an inner spall's strikes, the kind head reads them as wear and this "
+            "answer is the better one (docs/learning.md); an inspection settles the kind."
+        )
     worst = max(rows, key=lambda r: r["elevation_deg"]) if rows else None
     over: list[float] = []
     crossing = None

@@ -162,6 +162,18 @@ def render_html(report: Report) -> str:
             )
         if fault.get("defect_width_mm") is not None:
             rows.append(["defect width (model)", f"{fault['defect_width_mm']:.2f} mm"])
+    envelope_kind = c.get("envelope_kind")
+    if envelope_kind:
+        given = envelope_kind["axis_error_arcsec"]
+        iv = given.get("interval_90")
+        name = escape(envelope_kind["kind"])
+        rows.append(
+            [
+                f"the {name} expert (the envelope's {name} race line; --kind {name})",
+                _fmt(given["median"])
+                + ("" if iv is None else f" (90 %: {_fmt(iv[0])} – {_fmt(iv[1])})"),
+            ]
+        )
     parts.append(_table(["quantity", "arcsec"], rows))
 
     # Pointing.
