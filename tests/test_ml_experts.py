@@ -402,6 +402,16 @@ def test_train_experts_on_the_command_line_then_predict(capsys, tmp_path, kind_d
     assert main(["model", "info", str(out), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["experts"] == summary["experts"]
+    # Each expert's own interval for --kind: the calibration cases the checkpoint holds for it
+    # (training writes the key for every expert; null where its subsets held too few).
+    from antpoint.ml.checkpoint import read_header
+
+    kinds = read_header(out)["extensions"]["experts"]["kinds"]
+    assert all("calibration" in k for k in kinds.values())
+    assert info["expert_intervals"] == {
+        kind: None if k["calibration"] is None else k["calibration"]["n_calibration"]
+        for kind, k in kinds.items()
+    }
 
     record = tmp_path / "r.csv"
     x = case_signals(1.0, 0.5, np.random.default_rng(3), n=2000)

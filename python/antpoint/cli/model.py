@@ -87,7 +87,11 @@ def info(
         ("training", _training_text(out["training"])),
         (
             "experts",
-            ", ".join(f"{k} ({', '.join(v)})" for k, v in out["experts"].items()) or "-",
+            ", ".join(
+                f"{k} ({', '.join(v)}; {_expert_interval(out['expert_intervals'].get(k))})"
+                for k, v in out["experts"].items()
+            )
+            or "-",
         ),
         ("detector", _detector_text(out["detector"])),
         ("extensions", ", ".join(out["extensions"]) or "-"),
@@ -115,3 +119,10 @@ def _inputs_text(out: dict) -> str:
     if out.get("log_rms"):
         what += ", the RMS as its logarithm"
     return f"{what}; GRU of {net.get('layers', '?')} x {net.get('hidden', '?')} units"
+
+
+def _expert_interval(n_calibration: int | None) -> str:
+    """How an expert's own interval (predict --kind) stands, in words."""
+    if n_calibration is None:
+        return "no interval of its own"
+    return f"its own interval from {n_calibration} cases"

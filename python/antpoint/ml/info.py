@@ -51,6 +51,12 @@ def model_info(path: Path) -> dict[str, Any]:
             kind: info.get("subsets", [])
             for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
         },
+        # Each expert's own interval for predict --kind: its calibration cases, or None where
+        # it has none (too few cases, or a checkpoint from before it).
+        "expert_intervals": {
+            kind: (info.get("calibration") or {}).get("n_calibration")
+            for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
+        },
         "detector": _detector(h.get("extensions", {}).get("ood")),
     }
 
