@@ -298,6 +298,54 @@ def test_the_report_gives_the_inner_experts_answer_where_the_envelope_shows_an_i
     assert json.loads(capsys.readouterr().out)["envelope_kind"] is None
 
 
+def test_evaluate_scores_each_subset_with_its_kind_given(capsys, expert_model):
+    """evaluate --json: subsets.<S>.kind_given, the test split as predict --kind reads it:
+    the subset's own expert's R^2 and RMSE, and the coverage of its own interval."""
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.evaluate import r2, rmse
+    from antpoint.ml.inputs import build_inputs
+
+    _, path, data, _ = expert_model
+    loaded = load_model(path)
+    assert loaded.experts is not None
+    code = main(["evaluate", "--model", str(path), "--dataset", data.path, "--json",
+                 "--no-baseline"])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    out = json.loads(captured.out)
+    for name, kind in (("S1", "inner"), ("S2", "outer"), ("S3", "wear")):
+        given = out["subsets"][name]["kind_given"]
+        sub = data.subsets[name]
+        truth = sub.labels[sub.test, 0]
+        alone = loaded.experts.experts[kind].predict(
+            build_inputs(sub.signals[sub.test], loaded.spec)
+        )
+        assert given["kind"] == kind
+        assert given["r2"] == pytest.approx(r2(truth, alone[:, 0]), rel=1e-9)
+        assert given["rmse_arcsec"] == pytest.approx(rmse(truth, alone[:, 0]), rel=1e-9)
+        assert 0.0 <= given["coverage_90"] <= 1.0
+
+
+def test_a_healthy_subset_gets_no_kind_given(expert_model):
+    """A subset built as zero wear shows no wear: its kind is none, which has no expert."""
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.evaluate import kind_given_metrics
+
+    _, path, data, _ = expert_model
+    loaded = load_model(path)
+    s3 = data.subsets["S3"]
+    healthy = dataclasses.replace(
+        s3,
+        all_labels={
+            **s3.all_labels,
+            "wear_depth_um": np.zeros_like(s3.all_labels["wear_depth_um"]),
+        },
+    )
+    r = SimpleNamespace(y_true=s3.labels[s3.test])
+    assert kind_given_metrics(loaded, healthy, r, s3.signals[s3.test]) is None
+    assert kind_given_metrics(loaded, s3, r, s3.signals[s3.test]) is not None
+
+
 def test_a_given_kind_the_kind_head_doubts_is_warned_about():
     from antpoint.ml.predict import KIND_DOUBT, kind_doubt
 

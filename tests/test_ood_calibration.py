@@ -3,6 +3,7 @@ check of a long record, and the fall-back for checkpoints without them."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from types import SimpleNamespace
@@ -462,6 +463,37 @@ def test_evaluate_reports_the_coverage(capsys, trained_model, synthetic_dataset)
         # A small synthetic set (a few dozen test cases): the coverage is near 0.9, not at it.
         assert 0.6 <= entry["coverage_90"] <= 1.0
         assert entry["interval_90_mean_width_arcsec"] > 0
+
+
+def test_evaluates_coverage_is_that_of_the_intervals_predict_gives(tmp_path):
+    """For a --log-rms model too, whose inputs hold the logarithm of the frame RMS: the
+    localized interval evaluate scores is the one predict gives each test window (evaluate
+    once read the features from the raw windows, and scored other intervals)."""
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.evaluate import calibration_metrics, evaluate
+    from antpoint.ml.predict import predict_record
+    from antpoint.ml.train import TrainConfig, train
+    from ml_fixtures import write_dataset
+
+    # Enough cases for more calibration windows than the localized interval's neighbours.
+    path = write_dataset(tmp_path / "big.h5", {"S1": 1200, "S2": 1000})
+    data = load_dataset(path, "all", channels=("left_outer_y",))
+    config = TrainConfig(epochs=3, patience=3, seed=0, threads=1, log_rms=True)
+    model = train(data, config)
+    assert Calibration.from_model(model).localized
+    result = evaluate(model, data, baseline=False)
+    for name, r in result.subsets.items():
+        r = dataclasses.replace(
+            r, test_idx=r.test_idx[:80], y_true=r.y_true[:80], y_pred=r.y_pred[:80]
+        )
+        windows = data.subsets[name].signals[r.test_idx]
+        inside = []
+        for w, truth in zip(windows, r.y_true[:, 0]):
+            p = predict_record(model, w.astype(float), 10_000.0, allow_extrapolation=True)
+            low, high = p.as_dict()["axis_error_arcsec"]["interval_90"]
+            inside.append(low <= truth <= high)
+        scored = calibration_metrics(model, r, windows)
+        assert scored["coverage_90"] == pytest.approx(np.mean(inside), abs=1e-12)
 
 
 def test_the_localized_interval_follows_the_kind_of_window():

@@ -78,7 +78,7 @@ def evaluate_command(
 
     from antpoint.ml.checkpoint import load_model
     from antpoint.ml.data import load_dataset
-    from antpoint.ml.evaluate import calibration_metrics, evaluate
+    from antpoint.ml.evaluate import calibration_metrics, evaluate, kind_given_metrics
     from antpoint.ml.train import subsets_argument
 
     if threads is not None:
@@ -104,7 +104,11 @@ def evaluate_command(
     }
     for name, r in result.subsets.items():
         entry = r.metrics(j)
-        entry.update(calibration_metrics(model, r, data.subsets[name].signals[r.test_idx], j))
+        windows = data.subsets[name].signals[r.test_idx]
+        entry.update(calibration_metrics(model, r, windows, j))
+        given = kind_given_metrics(model, data.subsets[name], r, windows, j)
+        if given is not None:  # a model with experts: the subset as predict --kind reads it
+            entry["kind_given"] = given
         if len(model.targets) > 1:
             entry["targets"] = {t: r.metrics(k) for k, t in enumerate(model.targets)}
         subsets[name] = entry
@@ -144,6 +148,22 @@ def evaluate_command(
             f"{e['coverage_90']:.3f}" if e.get("coverage_90") is not None else "-",
         )
     Console().print(table)
+    given_lines = [
+        f"{name} ({e['kind_given']['kind']}) R² {e['kind_given']['r2']:.4f}"
+        + (
+            f", coverage {e['kind_given']['coverage_90']:.3f}"
+            if e["kind_given"].get("coverage_90") is not None
+            else ""
+        )
+        for name, e in subsets.items()
+        if e.get("kind_given")
+    ]
+    if given_lines:
+        Console().print(
+            "with the kind given (predict --kind, each subset's own expert): "
+            + "; ".join(given_lines),
+            highlight=False,
+        )
     if classified:
         print_classification(out)
 

@@ -15,6 +15,7 @@ non-linear model look good.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -161,24 +162,67 @@ def calibration_metrics(
     (``windows``, their signals, for the localized interval): ``coverage_90``, the share whose
     true value lies inside its interval (0.9 is the goal), and the interval's mean width. None
     where the model carries no calibration for this target (:mod:`antpoint.ml.calibration`)."""
-    from antpoint.ml.calibration import Calibration, non_negative_targets
-    from antpoint.ml.ood import frame_features
+    from antpoint.ml.calibration import Calibration
 
     cal = Calibration.from_model(model)
+    return _coverage(model, cal, result.y_pred[:, j], result.y_true[:, j], windows, j)
+
+
+def _coverage(
+    model: Model,
+    cal: Any,
+    predicted: np.ndarray,
+    truth: np.ndarray,
+    windows: np.ndarray | None,
+    j: int,
+) -> dict[str, float | None]:
+    from antpoint.ml.calibration import non_negative_targets
+    from antpoint.ml.ood import frame_features
+
     if cal is None or cal.target != model.targets[j]:
         return {"coverage_90": None, "interval_90_mean_width_arcsec": None}
-    pred = result.y_pred[:, j]
-    if non_negative_targets(model)[j]:
-        pred = np.maximum(pred, 0.0)  # as predict reports it
+    pred = np.maximum(predicted, 0.0) if non_negative_targets(model)[j] else predicted
     q = None
     if windows is not None and cal.localized:
-        q = cal.local_quantiles(frame_features(np.asarray(windows, dtype=float), model.spec))
+        # The features of the model's own inputs, as training calibrated and predict reads
+        # them (a --log-rms model's frame RMS is its logarithm there).
+        features = frame_features(windows, model.spec, build_inputs(windows, model.spec))
+        q = cal.local_quantiles(features)
     iv = cal.interval(pred, q)
-    truth = result.y_true[:, j]
     inside = (truth >= iv[:, 0]) & (truth <= iv[:, 1])
     return {
         "coverage_90": float(inside.mean()) if inside.size else None,
         "interval_90_mean_width_arcsec": float(np.mean(iv[:, 1] - iv[:, 0])),
+    }
+
+
+def kind_given_metrics(
+    model: Model, subset: Any, result: SubsetResult, windows: np.ndarray, j: int = 0
+) -> dict[str, Any] | None:
+    """A subset's test cases as ``predict --kind`` reads them, its fault kind given: the RMSE,
+    R^2 and the coverage of the expert's own interval (``evaluate --json``:
+    ``subsets.<S>.kind_given``). None where the model has no expert for the subset's kind, or
+    where no case of it shows that kind (a healthy subset built as zero wear: its kind is
+    none, which has no expert)."""
+    from antpoint.ml.kinds import KINDS, has_kind_labels, kind_labels
+
+    experts = model.experts
+    kind = subset.fault_kind
+    heads = getattr(model, "fault_heads", None)
+    if experts is None or heads is None or kind not in experts.experts:
+        return None
+    if has_kind_labels(subset.all_labels):
+        shown = kind_labels(kind, subset.all_labels, heads.rule)
+        if not np.any(shown == KINDS.index(kind)):
+            return None
+    expert = experts.experts[kind]
+    predicted = expert.predict(build_inputs(windows, model.spec))[:, j]
+    truth = result.y_true[:, j]
+    return {
+        "kind": kind,
+        "rmse_arcsec": rmse(truth, predicted),
+        "r2": r2(truth, predicted),
+        **_coverage(model, expert.calibration, predicted, truth, windows, j),
     }
 
 
