@@ -87,23 +87,7 @@ def build_report(
     ``kind``, the fault's kind where the user knows it, takes that kind's expert's axis error
     (:func:`antpoint.ml.predict.predict_record`).
     """
-    from antpoint.ml.predict import predict_record
-
-    prediction = predict_record(
-        model,
-        record.signal,
-        record.fs,
-        elevations_deg=elevations_deg,
-        source=record.source,
-        fs_origin=record.fs_source,
-        speed_rpm=record.speed_rpm,
-        speed_source=record.speed_source,
-        allow_extrapolation=allow_extrapolation,
-        units=record.units,
-        units_source=record.units_source,
-        kind=kind,
-    )
-    predicted = prediction.as_dict()
+    predicted = _predict(model, record, elevations_deg, allow_extrapolation, kind)
     geometry = bearing or (model_summary.get("bearing") or {})
     channel = envelope_channel or (
         PREFERRED_ENVELOPE_CHANNEL
@@ -248,12 +232,25 @@ def _envelope_kind(
 ) -> dict[str, Any] | None:
     """The axis error of the expert of the kind the envelope names (``predict --kind``), where
     the model has that expert; None otherwise."""
-    from antpoint.ml.predict import predict_record
-
     experts = getattr(model, "experts", None)
     if experts is None or verdict not in experts.experts:
         return None
-    given = predict_record(
+    # The main prediction has already refused what it refuses: no second refusal here.
+    given = _predict(model, record, elevations_deg, True, verdict)
+    return {"kind": verdict, "axis_error_arcsec": given["axis_error_arcsec"]}
+
+
+def _predict(
+    model: Any,
+    record: Record,
+    elevations_deg: np.ndarray,
+    allow_extrapolation: bool,
+    kind: str | None,
+) -> dict[str, Any]:
+    """``predict`` of the record, as its JSON (:func:`antpoint.ml.predict.predict_record`)."""
+    from antpoint.ml.predict import predict_record
+
+    return predict_record(
         model,
         record.signal,
         record.fs,
@@ -262,12 +259,11 @@ def _envelope_kind(
         fs_origin=record.fs_source,
         speed_rpm=record.speed_rpm,
         speed_source=record.speed_source,
-        allow_extrapolation=True,  # the main prediction has already refused what it refuses
+        allow_extrapolation=allow_extrapolation,
         units=record.units,
         units_source=record.units_source,
-        kind=verdict,
+        kind=kind,
     ).as_dict()
-    return {"kind": verdict, "axis_error_arcsec": given["axis_error_arcsec"]}
 
 
 def _budget_elevation(axis_error_arcsec: float, budget_arcsec: float) -> float | None:
