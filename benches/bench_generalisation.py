@@ -22,7 +22,9 @@ each spec (``antpoint train --subset S1 --no-kinds``, the paper's way, and the w
 antpoint when the fault's kind is known, e.g. from ``antpoint envelope``), fits a baseline on
 that subset alone, and scores both on the same subset of every shift: a second table, "the
 kind known". The gap between the two tables is what the pooled model pays for not knowing
-which fault it looks at (docs/learning.md).
+which fault it looks at (docs/learning.md). A model trained with ``--experts`` (the robust
+spec's) holds these same models as its experts, to the last digit (the same settings, seed and
+cases), so the second table is also what ``antpoint predict --kind`` gives.
 
 Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scale 0.1]
      [--shift-scale S] [--epochs 60] [--threads 1] [--build-threads 2] [--workdir bench_gen]
