@@ -15,13 +15,16 @@ non-linear model look good.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from antpoint.ml.data import Dataset
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.predictor import Model, predict_with_heads
+
+if TYPE_CHECKING:
+    from antpoint.ml.calibration import Calibration
 
 BASELINE_NAME = "hist_gradient_boosting"
 
@@ -170,7 +173,7 @@ def calibration_metrics(
 
 def _coverage(
     model: Model,
-    cal: Any,
+    cal: Calibration | None,
     predicted: np.ndarray,
     truth: np.ndarray,
     windows: np.ndarray | None,
@@ -204,17 +207,17 @@ def kind_given_metrics(
     ``subsets.<S>.kind_given``). None where the model has no expert for the subset's kind, or
     where no case of it shows that kind (a healthy subset built as zero wear: its kind is
     none, which has no expert)."""
-    from antpoint.ml.kinds import KINDS, has_kind_labels, kind_labels
+    from antpoint.ml.kinds import has_kind_labels, shows_its_kind
 
     experts = model.experts
     kind = subset.fault_kind
     heads = getattr(model, "fault_heads", None)
     if experts is None or heads is None or kind not in experts.experts:
         return None
-    if has_kind_labels(subset.all_labels):
-        shown = kind_labels(kind, subset.all_labels, heads.rule)
-        if not np.any(shown == KINDS.index(kind)):
-            return None
+    if has_kind_labels(subset.all_labels) and not shows_its_kind(
+        kind, subset.all_labels, heads.rule
+    ):
+        return None
     expert = experts.experts[kind]
     predicted = expert.predict(build_inputs(windows, model.spec))[:, j]
     truth = result.y_true[:, j]

@@ -50,8 +50,10 @@ class Expert:
     network: NumpyGRU
     norm: Normalisation
     #: Its own calibrated interval (on its subsets' calibration part), for the kind given
-    #: (``predict --kind``); None in checkpoints from before it.
+    #: (``predict --kind``); None where that part was too small, or in checkpoints from before
+    #: it (``fitted_interval`` tells the two apart: training tried to fit one).
     calibration: Calibration | None = None
+    fitted_interval: bool = False
 
     def predict(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
         """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets), arcsec."""
@@ -127,7 +129,8 @@ class Experts:
                 calibration = Calibration.from_section(
                     info.get("calibration"), arrays, f"{prefix}calibration"
                 )
-                expert = Expert(network, Normalisation.from_arrays(norm), calibration)
+                norms = Normalisation.from_arrays(norm)
+                expert = Expert(network, norms, calibration, "calibration" in info)
             except (KeyError, TypeError, ValueError) as exc:
                 raise ModelError(f"the {kind} expert is incomplete ({exc})") from None
             except ModelError as exc:

@@ -105,6 +105,13 @@ def kind_labels(
     return out
 
 
+def shows_its_kind(fault_kind: str, labels: dict[str, np.ndarray], rule: KindRule) -> bool:
+    """Whether some case of a subset built with ``fault_kind`` shows that kind by ``rule``
+    (a healthy subset built as zero wear shows none): a subset an expert of its kind learns
+    from, and is scored with (``evaluate``'s ``kind_given``)."""
+    return bool(np.any(kind_labels(fault_kind, labels, rule) == KINDS.index(fault_kind)))
+
+
 @dataclass(frozen=True)
 class FaultHeads:
     """What a model's kind and width heads mean: the classes, the rule they were learnt with,

@@ -366,7 +366,8 @@ def _mostly_buried(noise: np.ndarray | None) -> bool:
 def _buried_text(noise: np.ndarray) -> str:
     return (
         f"{int(noise.sum())} of {noise.size} window(s) are mostly noise (their spectrum is "
-        "flatter than 99.75 % of the training windows'): the vibration is buried there"
+        f"flatter than {WINDOW_QUANTILE * 100:g} % of the training windows'): the vibration is "
+        "buried there"
     )
 
 

@@ -40,6 +40,8 @@ from antpoint.limits import MAX_UPSAMPLING, RECORD_FS_MAX_HZ, RECORD_FS_MIN_HZ
 from antpoint.ml.calibration import Calibration, axis_target, non_negative_targets
 from antpoint.ml.inputs import InputSpec, build_inputs, frame_inputs
 from antpoint.ml.ood import (
+    NOISE_RECORD_FRACTION,
+    RECORD_FRACTION,
     WindowVerdict,
     check_windows,
     describe,
@@ -167,11 +169,11 @@ class Prediction:
             "record_rule": (
                 f"more than {BOX_RECORD_FRACTION:.0%} of the windows flagged"
                 if verdict is not None and verdict.method == "box"
-                else "more than 25 % of the windows flagged"
+                else f"more than {RECORD_FRACTION * 100:g} % of the windows flagged"
                 + (
                     ""
                     if verdict is None or verdict.noise is None
-                    else ", or more than 90 % buried in noise"
+                    else f", or more than {NOISE_RECORD_FRACTION * 100:g} % buried in noise"
                 )
             ),
             "windows_unlike_training": _count(verdict.unlike if verdict else None),
@@ -428,10 +430,12 @@ def predict_record(
             f"nothing above {fs / 2:g} Hz, where the model was trained with content"
         )
     cal = Calibration.from_model(model)
+    expert = None
     if kind is not None:  # the expert's own interval (check_kind: the model has it)
         experts = model.experts
         assert experts is not None
-        cal = experts.experts[kind].calibration
+        expert = experts.experts[kind]
+        cal = expert.calibration
     per_window, verdict, quantiles, faults = _predict_blocks(
         model, y, window, hop, source, x, cal, kind
     )
@@ -475,11 +479,10 @@ def predict_record(
             "median plus and minus the median of its windows' half-widths"
             + ("" if kind is None else f"; the {kind} expert's, on its subsets' cases"),
         }
-    elif kind is not None:
-        section = (getattr(model, "extensions", None) or {})["experts"]["kinds"][kind]
+    elif expert is not None:
         why = (
             "its subsets held too few calibration cases for a 90 % interval"
-            if "calibration" in section
+            if expert.fitted_interval
             else "a checkpoint from before it; retrain the model for it"
         )
         warnings.append(

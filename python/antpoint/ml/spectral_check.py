@@ -36,6 +36,7 @@ MAX_SIDEBAND_ORDER = 2
 #: The record's shaft line may be this many times below the weakest trained unbalance's
 #: before it is flagged (held-out records of `paper-robust` reach 1.14 of it, docs/trust.md).
 SHAFT_LINE_MARGIN = 2.0
+_V1_SHAFT_LINE_MARGIN = 3.0  # the margin of a version-1 reference (the config's unbalance)
 #: Without the record's speed its lines are tried at speeds this fraction apart over the
 #: trained range: each speed's lines are widened by half a percent (as for a given speed),
 #: so the steps leave no gap.
@@ -337,10 +338,11 @@ def _shaft_ratio(
     else:
         # A checkpoint from before the two-speed reference holds the config's own unbalance
         # at the slowest speed, read with the speed squared and flagged under a third of it:
-        # two thirds of it as the weakest keeps that threshold.
+        # scaled so, the present margin keeps that threshold.
         nominal = np.asarray(shaft_line.get("amplitude_m_s2") or [], dtype=float)
         slowest = float(shaft_line["speed_rpm"]) * (1 - SPEED_MARGIN)
-        weakest = nominal * (slowest / float(shaft_line["speed_rpm"])) ** 2 * (2.0 / 3.0)
+        scale = (slowest / float(shaft_line["speed_rpm"])) ** 2
+        weakest = nominal * scale * SHAFT_LINE_MARGIN / _V1_SHAFT_LINE_MARGIN
     if weakest.size != channels or not (weakest > 0).all():
         return None
     lo, hi, _ = fund["shaft"]
@@ -373,6 +375,7 @@ def shaft_line_reference(machine: dict[str, Any], channels, fs: float) -> dict[s
     draws more than :data:`MAX_REFERENCE_KEYS` configuration keys."""
     import itertools
 
+    from antpoint.dataset.chunk import case_config
     from antpoint.physics.dofs import DOF_NAMES
     from antpoint.physics.simulate import simulate
 
@@ -391,14 +394,11 @@ def shaft_line_reference(machine: dict[str, Any], channels, fs: float) -> dict[s
         seconds = MIN_REVOLUTIONS * 60.0 / rpm
         amps = []
         for corner in corners:
-            cfg = _with_keys(config, dict(zip(ranges, corner)))
-            cfg = {
-                **cfg,
-                "faults": [],
-                "wear": {**cfg.get("wear", {}), "hours": 0.0},
-                "operation": {**cfg["operation"], "speed_rpm": rpm},
-                "simulation": {**cfg["simulation"], "duration": seconds, "fs": fs},
-            }
+            # A healthy case, as a dataset build sets up a drawn one (derived values, such as
+            # a drawn ball's stiffness, follow).
+            drawn = {**dict(zip(ranges, corner)), "operation.speed_rpm": rpm}
+            cfg = case_config(config, "none", drawn)
+            cfg["simulation"] = {**cfg["simulation"], "duration": seconds, "fs": fs}
             acc = simulate(cfg, threads=1).acceleration[:, cols]
             amps.append(line_amplitude(acc, fs, rpm / 60.0 * 0.99, rpm / 60.0 * 1.01))
         weakest.append([float(a) for a in np.min(amps, axis=0)])
@@ -414,12 +414,3 @@ def shaft_line_reference(machine: dict[str, Any], channels, fs: float) -> dict[s
         "how": "healthy machine simulated from the checkpoint's config at the corners of its "
         "drawn configuration ranges: no fault, no wear, no noise",
     }
-
-
-def _with_keys(config: dict[str, Any], values: dict[str, float]) -> dict[str, Any]:
-    """``config`` with each ``section.key`` of ``values`` set."""
-    out = dict(config)
-    for dotted, value in values.items():
-        section, key = dotted.split(".", 1)
-        out[section] = {**out.get(section, {}), key: value}
-    return out

@@ -66,6 +66,7 @@ from antpoint.ml.kinds import (
     KindRule,
     has_kind_labels,
     kind_labels,
+    shows_its_kind,
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
 from antpoint.ml.predictor import REGRESSION_HEAD
@@ -327,8 +328,7 @@ def expert_subsets(data: Dataset, rule: KindRule | None) -> dict[str, list[str]]
     for name, sub in data.subsets.items():
         if sub.fault_kind not in EXPERT_KINDS:
             continue
-        shown = kind_labels(sub.fault_kind, sub.all_labels, rule)
-        if np.any(shown == KINDS.index(sub.fault_kind)):
+        if shows_its_kind(sub.fault_kind, sub.all_labels, rule):
             groups.setdefault(sub.fault_kind, []).append(name)
     return groups
 
