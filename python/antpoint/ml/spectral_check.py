@@ -12,7 +12,9 @@ and the record rule are :mod:`antpoint.ml.ood`.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -251,13 +253,14 @@ def spectral_check(
     # that passes all three is the verdict's; else the first that passes rules 1 and 2 says why
     # it fails the third.
     weak: SpectralVerdict | None = None
+    spectrum = functools.cache(lambda: amplitude_spectrum(y, fs))  # one FFT for every speed
     for rpm in _trial_speeds(machine, speed_rpm):
         at = _fundamentals(machine, rpm)
         cands = _candidates(at)
         if not (what(cands, top[0]) and any(what(cands, float(f), True) for f in lines)):
             continue
         explained = [what(cands, f) for f in top]
-        ratio = _shaft_ratio(y, fs, at, shaft_line, rpm)
+        ratio = _shaft_ratio(spectrum, at, shaft_line, rpm)
         if ratio is None or ratio >= 1.0 / SHAFT_LINE_MARGIN:
             return SpectralVerdict(True, None, top, explained, shown, res, ratio, rpm)
         if weak is None:
@@ -278,7 +281,7 @@ def spectral_check(
     cands = _candidates(fund)
     explained = [what(cands, f) for f in top]
     has_fundamental = any(what(cands, float(f), True) for f in lines)
-    ratio = _shaft_ratio(y, fs, fund, shaft_line, speed_rpm)
+    ratio = _shaft_ratio(spectrum, fund, shaft_line, speed_rpm)
     nominal = _nominal(machine, speed_rpm or float(np.mean(machine["speed_rpm_range"])))
     machine_text = (
         f"shaft {nominal.shaft:.3g} Hz, BPFO {nominal.bpfo:.3g} Hz, BPFI {nominal.bpfi:.3g} Hz"
@@ -304,33 +307,44 @@ def spectral_check(
     return SpectralVerdict(False, reason, top, explained, shown, res, ratio)
 
 
-def line_amplitude(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> np.ndarray:
-    """Amplitude (peak, the signal's unit) of the strongest line in [f_lo, f_hi] of each
-    channel of ``x`` (samples, channels): Hann window, amplitude-corrected."""
+def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies, per-channel amplitude spectrum) of ``x`` (samples, channels): peak
+    amplitude in the signal's unit, Hann window, amplitude-corrected."""
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
         x = x[:, None]
     n = x.shape[0]
     w = np.hanning(n)
     spec = np.abs(np.fft.rfft((x - x.mean(axis=0)) * w[:, None], axis=0)) * 2.0 / w.sum()
-    f = np.fft.rfftfreq(n, 1.0 / fs)
-    res = fs / n
+    return np.fft.rfftfreq(n, 1.0 / fs), spec
+
+
+def band_peak(spectrum: tuple[np.ndarray, np.ndarray], f_lo: float, f_hi: float) -> np.ndarray:
+    """The strongest line in [f_lo, f_hi] (widened by a bin) of each channel of an
+    :func:`amplitude_spectrum`."""
+    f, spec = spectrum
+    res = f[1] - f[0] if f.size > 1 else 0.0
     band = (f >= f_lo - res) & (f <= f_hi + res)
-    return spec[band].max(axis=0) if band.any() else np.zeros(x.shape[1])
+    return spec[band].max(axis=0) if band.any() else np.zeros(spec.shape[1])
+
+
+def line_amplitude(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> np.ndarray:
+    """Amplitude (peak, the signal's unit) of the strongest line in [f_lo, f_hi] of each
+    channel of ``x`` (samples, channels)."""
+    return band_peak(amplitude_spectrum(x, fs), f_lo, f_hi)
 
 
 def _shaft_ratio(
-    y: np.ndarray,
-    fs: float,
+    spectrum: Callable[[], tuple[np.ndarray, np.ndarray]],
     fund: dict[str, tuple],
     shaft_line: dict[str, Any] | None,
     rpm: float | None,
 ) -> float | None:
-    """The record's 1x line over the weakest the trained machines give at ``rpm`` (the
-    largest over the channels); None without a reference or a speed to read it at."""
+    """The record's 1x line (from its :func:`amplitude_spectrum`, computed on first need) over
+    the weakest the trained machines give at ``rpm`` (the largest over the channels); None
+    without a reference or a speed to read it at."""
     if not shaft_line:
         return None
-    channels = y.shape[1] if y.ndim == 2 else 1
     if "speeds_rpm" in shaft_line:
         if rpm is None:
             return None
@@ -343,10 +357,11 @@ def _shaft_ratio(
         slowest = float(shaft_line["speed_rpm"]) * (1 - SPEED_MARGIN)
         scale = (slowest / float(shaft_line["speed_rpm"])) ** 2
         weakest = nominal * scale * SHAFT_LINE_MARGIN / _V1_SHAFT_LINE_MARGIN
-    if weakest.size != channels or not (weakest > 0).all():
-        return None
     lo, hi, _ = fund["shaft"]
-    return float(np.max(line_amplitude(y, fs, lo, hi) / weakest))
+    amplitude = band_peak(spectrum(), lo, hi)
+    if weakest.size != amplitude.size or not (weakest > 0).all():
+        return None
+    return float(np.max(amplitude / weakest))
 
 
 def _weakest_line(shaft_line: dict[str, Any], rpm: float) -> np.ndarray:
