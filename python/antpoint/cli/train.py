@@ -46,15 +46,23 @@ Examples:
   antpoint train --dataset paper.h5 --subset all --out model.pt --epochs 40 --threads 2
 
   antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts
+
+  antpoint train --dataset paper.h5 --dataset paper_seed7.h5 --out model.pt
+  (more cases: files of one spec built with different --seed, each keeping its own split)
 """
 
 
 @app.command("train", epilog=EXAMPLES_TRAIN)
 def train_command(
     dataset: Annotated[
-        Path,
+        list[Path],
         typer.Option(
-            "--dataset", help="Dataset HDF5 file (antpoint dataset build).", show_default=False
+            "--dataset",
+            help=(
+                "Dataset HDF5 file (antpoint dataset build); repeat to pool files of one spec "
+                "built with different --seed."
+            ),
+            show_default=False,
         ),
     ],
     out: Annotated[
@@ -155,7 +163,7 @@ def train_command(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --out.")] = False,
 ) -> None:
     """Train the GRU axis-error model on a dataset and write a checkpoint."""
-    check_outputs([("--out", out, CHECKPOINT)], [("--dataset", dataset)], force=force)
+    check_outputs([("--out", out, CHECKPOINT)], [("--dataset", d) for d in dataset], force=force)
     for name, value in (
         ("epochs", epochs),
         ("patience", patience),
@@ -173,7 +181,7 @@ def train_command(
         raise ConfigError(f"--channel {twice}: given twice; name each channel once")
 
     from antpoint.ml.checkpoint import save_model
-    from antpoint.ml.data import load_dataset
+    from antpoint.ml.data import load_datasets
     from antpoint.ml.train import (
         BatchReport,
         EpochReport,
@@ -206,20 +214,21 @@ def train_command(
     # Progress goes to stderr; stdout carries only the result (the table, or the JSON).
     console = Console()
     progress = Console(stderr=True)
-    data = load_dataset(dataset, subsets_argument(subset), channels=channel or None)
+    data = load_datasets(dataset, subsets_argument(subset), channels=channel or None)
+    source = " + ".join(data.paths)
     check_experts(data, config)  # before any progress line: a refusal is one line
     sizes = ", ".join(
         f"{n}: {s.train.size} train / {s.test.size} test" for n, s in data.subsets.items()
     )
     progress.print(
-        f"{dataset}: {sizes}; {data.n_samples} samples at {data.fs:g} Hz, "
+        f"{source}: {sizes}; {data.n_samples} samples at {data.fs:g} Hz, "
         f"channels {', '.join(data.channels)}",
         highlight=False,
     )
 
     if kinds and not learns_kinds(data, config):
         progress.print(
-            f"{dataset}: no fault_visibility_db/wear_depth_um labels (built before antpoint "
+            f"{source}: no fault_visibility_db/wear_depth_um labels (built before antpoint "
             "stored what a record shows): the model learns the axis error only",
             highlight=False,
         )

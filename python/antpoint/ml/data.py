@@ -63,6 +63,10 @@ class Dataset:
     attrs: dict  # root attributes worth keeping with a model: seed, antpoint_version, noise
     #: The machine the dataset describes (:func:`machine_of`): what a model trained on it knows.
     machine: dict = field(default_factory=dict)
+    #: The spec the file was built from, as stored (parsed TOML; empty for a file made by hand).
+    spec: dict = field(default_factory=dict)
+    #: Every file the subsets were read from (several where :func:`load_datasets` pooled them).
+    paths: tuple[str, ...] = ()
 
 
 def _text(v) -> str:
@@ -197,16 +201,156 @@ def load_dataset(
             # NaN where the subset is clean: kept as the file says (the checkpoint is no JSON).
             "noise_snr_db": {k: _noise(f[k].attrs, f"{p}:{k}") for k in wanted},
         }
-        machine = machine_of(f, str(p), out)
+        spec = _stored_spec(f, str(p))
+        machine = machine_of(f, str(p), out, spec)
     assert fs is not None and n_samples is not None  # wanted is not empty
-    return Dataset(str(p), out, fs, n_samples, channels, targets, attrs, machine)
+    return Dataset(
+        str(p), out, fs, n_samples, channels, targets, attrs, machine, spec, paths=(str(p),)
+    )
+
+
+def load_datasets(
+    paths: Sequence[str | Path],
+    subsets: str | Sequence[str] = "all",
+    *,
+    channels: Sequence[str] | None = None,
+    targets: Sequence[str] = DEFAULT_TARGETS,
+) -> Dataset:
+    """Load the same subsets from several files built from one spec with different seeds, and
+    pool them: more cases of the same machine and conditions.
+
+    Each file keeps its own split: a case of a file's test part is never trained on. The
+    pooled subset holds the first file's cases, then the second's, and so on, with each file's
+    split indices shifted by the cases before it. One path is :func:`load_dataset` itself.
+
+    Raises
+    ------
+    DatasetError
+        What :func:`load_dataset` raises for any file; and files that cannot be pooled: the same
+        file twice, the same seed (the same cases twice, so one file's test cases would be the
+        other's training cases), another spec or machine, other subsets, sample rate or length.
+    """
+    if not paths:
+        raise DatasetError("give at least one dataset file")
+    first = load_dataset(paths[0], subsets, channels=channels, targets=targets)
+    parts = [first]
+    for path in paths[1:]:
+        p = Path(path)
+        if subsets == "all" and sorted(subset_names(p)) != sorted(first.subsets):
+            raise DatasetError(
+                f"{p}: holds subsets {', '.join(subset_names(p))} but {first.path} holds "
+                f"{', '.join(first.subsets)}; name the subsets to pool with --subset"
+            )
+        part = load_dataset(p, list(first.subsets), channels=first.channels, targets=targets)
+        _check_poolable(first, part, [d.path for d in parts])
+        parts.append(part)
+    if len(parts) == 1:
+        return first
+    pooled = {name: _pool_subset([d.subsets[name] for d in parts]) for name in first.subsets}
+    machine = {**first.machine, **_trained_ranges(first.machine.get("config"), pooled)}
+    attrs = {**first.attrs, "seeds": [d.attrs["seed"] for d in parts]}
+    return Dataset(
+        first.path,
+        pooled,
+        first.fs,
+        first.n_samples,
+        first.channels,
+        first.targets,
+        attrs,
+        machine,
+        first.spec,
+        paths=tuple(d.path for d in parts),
+    )
+
+
+def _check_poolable(first: Dataset, other: Dataset, earlier: list[str]) -> None:
+    where = f"{other.path}"
+    for seen in earlier:
+        if Path(seen).resolve() == Path(other.path).resolve():
+            raise DatasetError(f"{where}: given twice; name each dataset file once")
+    if other.fs != first.fs or other.n_samples != first.n_samples:
+        raise DatasetError(
+            f"{where}: {other.n_samples} samples at {other.fs:g} Hz, but {first.path} has "
+            f"{first.n_samples} at {first.fs:g} Hz; only files of one spec pool"
+        )
+    for name, sub in other.subsets.items():
+        if sub.fault_kind != first.subsets[name].fault_kind:
+            raise DatasetError(
+                f"{where}: subset {name} is {sub.fault_kind or 'of no kind'}, but "
+                f"{first.path}'s is {first.subsets[name].fault_kind or 'of no kind'}"
+            )
+    if other.machine.get("config_sha256") != first.machine.get("config_sha256"):
+        raise DatasetError(
+            f"{where}: describes another machine than {first.path} (its configuration "
+            "differs); train on files of one machine"
+        )
+    mine, theirs = _spec_without_counts(first.spec), _spec_without_counts(other.spec)
+    if mine != theirs:
+        key = next(k for k in sorted(set(mine) | set(theirs)) if mine.get(k) != theirs.get(k))
+        raise DatasetError(
+            f"{where}: built from another spec than {first.path} ({key}: "
+            f"{theirs.get(key, 'absent')} against {mine.get(key, 'absent')}); only files of one "
+            "spec, built with different seeds, pool"
+        )
+    seed, other_seed = first.machine.get("seed"), other.machine.get("seed")
+    if seed is not None and seed == other_seed:
+        raise DatasetError(
+            f"{where}: built with the same seed as {first.path} ({seed}), so it holds the same "
+            "cases; build it with another --seed"
+        )
+
+
+def _spec_without_counts(spec: dict) -> dict[str, object]:
+    """The spec as flat ``a.b.c`` keys, less what may differ between files that pool: the seed
+    and each subset's case count (``--scale``)."""
+    flat: dict[str, object] = {}
+
+    def walk(prefix: str, value) -> None:
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(f"{prefix}{k}.", v)
+        else:
+            flat[prefix[:-1]] = value
+
+    walk("", spec)
+    return {
+        k: v
+        for k, v in flat.items()
+        if k != "seed" and not (k.startswith("subsets.") and k.endswith(".cases"))
+    }
+
+
+def _pool_subset(parts: list[Subset]) -> Subset:
+    offsets = np.cumsum([0] + [s.signals.shape[0] for s in parts[:-1]])
+    common_params = set.intersection(*(set(s.params) for s in parts))
+    common_labels = set.intersection(*(set(s.all_labels) for s in parts))
+    return Subset(
+        parts[0].name,
+        parts[0].fault_kind,
+        np.concatenate([s.signals for s in parts]),
+        np.concatenate([s.labels for s in parts]),
+        np.concatenate([s.train + o for s, o in zip(parts, offsets, strict=True)]),
+        np.concatenate([s.test + o for s, o in zip(parts, offsets, strict=True)]),
+        {k: np.concatenate([s.params[k] for s in parts]) for k in sorted(common_params)},
+        {k: np.concatenate([s.all_labels[k] for s in parts]) for k in sorted(common_labels)},
+    )
 
 
 #: The unit of every acceleration channel of a dataset (and so of what a model reads).
 ACCELERATION_UNIT = "m/s^2"
 
 
-def machine_of(f, where: str, subsets: dict[str, Subset]) -> dict:
+def _stored_spec(f, where: str) -> dict:
+    import tomllib
+
+    spec_text = _text(f.attrs.get("spec", ""))
+    try:
+        return tomllib.loads(spec_text) if spec_text else {}
+    except tomllib.TOMLDecodeError:
+        raise DatasetError(f"{where}: the stored spec is not valid TOML") from None
+
+
+def machine_of(f, where: str, subsets: dict[str, Subset], spec: dict) -> dict:
     """What a dataset says of its machine: the resolved configuration and its sha256, the
     bearing, the shaft speeds its (training) cases ran at, the spec and the noise model.
 
@@ -214,16 +358,10 @@ def machine_of(f, where: str, subsets: dict[str, Subset]) -> dict:
     machine is their preset's.
     """
     import json
-    import tomllib
 
     from antpoint.dataset.spec import config_sha256
     from antpoint.physics.simulate import bearing_summary
 
-    spec_text = _text(f.attrs.get("spec", ""))
-    try:
-        spec = tomllib.loads(spec_text) if spec_text else {}
-    except tomllib.TOMLDecodeError:
-        raise DatasetError(f"{where}: the stored spec is not valid TOML") from None
     if "config_json" in f.attrs:
         try:
             config = json.loads(_text(f.attrs["config_json"]))
@@ -251,6 +389,20 @@ def machine_of(f, where: str, subsets: dict[str, Subset]) -> dict:
     if config is None:
         return {**known, "preset": None, "config": None, "config_sha256": None, "bearing": None,
                 "speed_rpm_range": None}  # fmt: skip
+    return {
+        **known,
+        "preset": config.get("preset"),
+        "config": config,
+        "config_sha256": config_sha256(config),
+        "bearing": bearing_summary(config),
+        **_trained_ranges(config, subsets),
+    }
+
+
+def _trained_ranges(config: dict | None, subsets: dict[str, Subset]) -> dict:
+    """The shaft speeds and the drawn configuration the training cases span."""
+    if config is None:
+        return {}
     speeds = [
         s.params["operation.speed_rpm"][s.train]
         for s in subsets.values()
@@ -262,15 +414,7 @@ def machine_of(f, where: str, subsets: dict[str, Subset]) -> dict:
         if speeds
         else (float(speed), float(speed))
     )
-    return {
-        **known,
-        "preset": config.get("preset"),
-        "config": config,
-        "config_sha256": config_sha256(config),
-        "bearing": bearing_summary(config),
-        "speed_rpm_range": [low, high],
-        "config_ranges": _config_ranges(subsets),
-    }
+    return {"speed_rpm_range": [low, high], "config_ranges": _config_ranges(subsets)}
 
 
 def _config_ranges(subsets: dict[str, Subset]) -> dict[str, list[float]]:
