@@ -47,6 +47,7 @@ def test_model_info_gives_the_machine(capsys, trained_model):
     assert 280 <= low < high <= 320
     assert info["bearing"]["n_balls"] == 22  # the antenna preset's bearing
     assert info["input"] == "features" and info["log_rms"] is False
+    assert info["datasets"] == [{"path": data.path, "seed": data.attrs["seed"]}]
     detector = info["detector"]
     assert detector["method"] == "knn+level+flatness" and detector["version"] == 2
     assert 0 <= detector["noise_false_alarm"] <= 1 and detector["n_heldout"] > 0

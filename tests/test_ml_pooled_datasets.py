@@ -116,15 +116,18 @@ def test_files_that_are_not_draws_of_one_spec_are_refused(tmp_path, two_draws, c
         load_datasets([a, other])
 
 
-def test_train_pools_repeated_datasets_and_the_checkpoint_names_them(capsys, tmp_path, two_draws):
+def test_train_pools_repeated_datasets_and_the_checkpoint_names_them(
+    capsys, tmp_path, two_draws, monkeypatch
+):
     pytest.importorskip("torch")
+    monkeypatch.setenv("COLUMNS", "400")  # the table's rows unwrapped
     from antpoint.cli.app import main
 
     a, b = two_draws
     out = tmp_path / "m.pt"
     args = ["train", "--dataset", a, "--dataset", b, "--out", out, "--epochs", 1, "--threads", 1]
     assert main([str(x) for x in args]) == 0
-    err = " ".join(capsys.readouterr().err.split())  # the console wraps long lines
+    err = " ".join(capsys.readouterr().err.split())
     assert f"{a} + {b}: " in err
     for n, s in load_datasets([a, b]).subsets.items():
         assert f"{n}: {s.train.size} train / {s.test.size} test" in err
@@ -132,6 +135,11 @@ def test_train_pools_repeated_datasets_and_the_checkpoint_names_them(capsys, tmp
         header = json.loads(z.read("header.json"))
     assert header["dataset"]["paths"] == [str(a), str(b)]
     assert header["dataset"]["seeds"] == [0, 1]
+    assert main(["model", "info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["datasets"] == [{"path": str(a), "seed": 0}, {"path": str(b), "seed": 1}]
+    assert main(["model", "info", str(out)]) == 0
+    assert f"{a} (seed 0) + {b} (seed 1)" in capsys.readouterr().out
 
 
 def test_train_refuses_the_same_draw_twice_in_one_line(capsys, tmp_path, two_draws):

@@ -84,6 +84,10 @@ def info(
         ("targets", ", ".join(out["targets"])),
         ("heads", ", ".join(out["network"].get("heads", {}))),
         ("trained on", ", ".join(out["subsets"])),
+        (
+            "dataset files",
+            " + ".join(f"{d['path']} (seed {d['seed']})" for d in out["datasets"]) or "-",
+        ),
         ("training", _training_text(out["training"])),
         (
             "experts",

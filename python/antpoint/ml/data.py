@@ -292,7 +292,7 @@ def _check_poolable(first: Dataset, other: Dataset, earlier: list[str]) -> None:
             f"{theirs.get(key, 'absent')} against {mine.get(key, 'absent')}); only files of one "
             "spec, built with different seeds, pool"
         )
-    seed, other_seed = first.machine.get("seed"), other.machine.get("seed")
+    seed, other_seed = first.attrs.get("seed"), other.attrs.get("seed")
     if seed is not None and seed == other_seed:
         raise DatasetError(
             f"{where}: built with the same seed as {first.path} ({seed}), so it holds the same "

@@ -31,6 +31,7 @@ def model_info(path: Path) -> dict[str, Any]:
         "bearing": machine.get("bearing"),
         "noise": machine.get("noise"),
         "subsets": list(h.get("subsets", [])),
+        "datasets": _datasets(h.get("dataset", {})),
         "window_samples": h["input"]["window_samples"],
         "input": h["input"]["kind"],
         "log_rms": bool(h["input"].get("log_rms", False)),
@@ -59,6 +60,14 @@ def model_info(path: Path) -> dict[str, Any]:
         },
         "detector": _detector(h.get("extensions", {}).get("ood")),
     }
+
+
+def _datasets(dataset: dict[str, Any]) -> list[dict[str, Any]]:
+    """The files the model was trained on, each with its build seed (several where training
+    pooled draws of one spec); a checkpoint from before the pooling names one."""
+    paths = dataset.get("paths") or ([dataset["path"]] if "path" in dataset else [])
+    seeds = dataset.get("seeds") or [dataset.get("seed")]
+    return [{"path": p, "seed": seeds[i] if i < len(seeds) else None} for i, p in enumerate(paths)]
 
 
 def _detector(ood: dict[str, Any] | None) -> dict[str, Any] | None:
