@@ -63,29 +63,6 @@ def test_an_expert_runs_only_on_the_windows_its_kind_weighs_in():
     np.testing.assert_allclose(mixed[:, 0], [1.0, 5.5], atol=1e-8)
 
 
-def test_the_gate_temperature_softens_the_kind_probabilities():
-    """At temperature T the weights are softmax(logits / T): p_k^(1/T), normalised."""
-    experts = Experts({"inner": _Constant(10.0)}, temperature=2.0)
-    p = np.array([0.1, 0.9, 1e-12, 1e-12])
-    w = np.sqrt(p) / np.sqrt(p).sum()
-    mixed = experts.mix(np.array([[0.0]]), _logits([list(p)]), np.zeros((1, 3, 2)))
-    assert mixed[0, 0] == pytest.approx(10.0 * w[1])
-
-
-def test_the_fitted_temperature_is_the_one_whose_mixture_errs_least():
-    """The pooled network says 0, the inner expert 1, the truth is 0.75 everywhere: the best
-    mixture weighs the expert 0.75, which logits (0, 2 ln 3) give at T = 2 exactly."""
-    from antpoint.ml.experts import TEMPERATURES, fitted_temperature
-
-    n = 50
-    logits = np.tile([0.0, 2.0 * np.log(3.0), -60.0, -60.0], (n, 1))
-    inner = {"inner": np.ones((n, 1))}
-    t = fitted_temperature(np.zeros((n, 1)), logits, inner, np.full((n, 1), 0.75))
-    assert 2.0 in [pytest.approx(x) for x in TEMPERATURES] and t == pytest.approx(2.0)
-    # A truth the sure expert gives is mixed best at the coolest gate.
-    assert fitted_temperature(np.zeros((n, 1)), logits, inner, np.ones((n, 1))) == min(TEMPERATURES)
-
-
 def test_a_kind_without_an_expert_keeps_the_pooled_prediction():
     experts = Experts({"inner": _Constant(10.0)})
     mixed = experts.mix(np.array([[3.0]]), _logits([[0.2, 0.2, 0.3, 0.3]]), np.zeros((1, 3, 2)))
@@ -125,8 +102,7 @@ def test_every_fault_subset_gets_its_expert_and_the_checkpoint_says_so(expert_mo
 def test_the_checkpoint_predicts_the_mixture_of_independently_trained_experts(expert_model):
     """Each expert is the model ``train`` gives on its subset alone with the same settings (the
     same seed, so the same weights on the CPU): the loaded checkpoint, numpy only, predicts
-    p_none * pooled + sum p_k * expert_k of those separately trained models, p the kind head's
-    probabilities at the gate's temperature."""
+    p_none * pooled + sum p_k * expert_k of those separately trained models."""
     from antpoint.ml.checkpoint import load_model
     from antpoint.ml.data import load_dataset
     from antpoint.ml.inputs import build_inputs
@@ -138,9 +114,7 @@ def test_the_checkpoint_predicts_the_mixture_of_independently_trained_experts(ex
     windows = np.concatenate([s.signals[s.test] for s in data.subsets.values()])
     inputs = build_inputs(windows, loaded.spec)
     raw = loaded.heads(inputs)
-    assert loaded.experts.temperature == model.extensions["experts"]["temperature"]
-    logits = raw[KIND_HEAD] / loaded.experts.temperature
-    z = logits - logits.max(axis=1, keepdims=True)
+    z = raw[KIND_HEAD] - raw[KIND_HEAD].max(axis=1, keepdims=True)
     p = np.exp(z) / np.exp(z).sum(axis=1, keepdims=True)
     expected = p[:, [0]] * loaded.norm.unscale_targets(raw[REGRESSION_HEAD])
     alone = dataclasses.replace(config, kinds=False, experts=False)
@@ -149,59 +123,6 @@ def test_the_checkpoint_predicts_the_mixture_of_independently_trained_experts(ex
         expected += p[:, [KINDS.index(kind)]] * separate.predict_inputs(inputs)
     np.testing.assert_allclose(loaded.predict_inputs(inputs), expected, rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(model.predict_inputs(inputs), expected, rtol=1e-5, atol=1e-6)
-
-
-def test_training_fits_the_gate_temperature_on_the_validation_part(expert_model):
-    """The stored temperature is, of the temperatures training chooses from, the one at which
-    the loaded checkpoint's own mixture errs least on the validation part (the cases no network
-    fitted), whatever the kind head's sureness."""
-    from antpoint.ml.checkpoint import load_model
-    from antpoint.ml.experts import TEMPERATURES
-    from antpoint.ml.inputs import build_inputs
-    from antpoint.ml.predictor import REGRESSION_HEAD
-    from antpoint.ml.train import _pooled
-
-    model, path, data, config = expert_model
-    loaded = load_model(path)
-    val = _pooled(data, "val", config.seed, config.validation_fraction,
-                  config.calibration_fraction, model.fault_heads.rule)  # fmt: skip
-    inputs = build_inputs(val["x"], loaded.spec)
-    raw = loaded.heads(inputs)
-    pooled = loaded.norm.unscale_targets(raw[REGRESSION_HEAD])
-
-    def error_at(t: float) -> float:
-        mixed = dataclasses.replace(loaded.experts, temperature=t).mix(
-            pooled, raw[KIND_HEAD], inputs
-        )
-        return float(np.mean((mixed - val["y"]) ** 2))
-
-    errors = {t: error_at(t) for t in TEMPERATURES}
-    stored = model.extensions["experts"]["temperature"]
-    assert errors[stored] == pytest.approx(min(errors.values()), rel=1e-6)
-
-
-@pytest.mark.parametrize(("value", "works"), [(None, True), (-1.0, False), ("hot", False)])
-def test_a_checkpoint_from_before_the_gate_temperature_mixes_at_one(
-    expert_model, tmp_path, value, works
-):
-    from antpoint.ml.checkpoint import load_model
-    from ml_fixtures import rewrite_checkpoint
-
-    _, path, _, _ = expert_model
-
-    def set_temperature(header):
-        section = header["extensions"]["experts"]
-        if value is None:
-            del section["temperature"]
-        else:
-            section["temperature"] = value
-
-    p = rewrite_checkpoint(path, tmp_path / "t.pt", header=set_temperature)
-    if works:
-        assert load_model(p).experts.temperature == 1.0
-    else:
-        with pytest.raises(ModelError, match="gate temperature .*not a positive number"):
-            load_model(p)
 
 
 def test_the_intervals_are_calibrated_on_the_mixture(expert_model):
@@ -539,10 +460,6 @@ def test_train_experts_on_the_command_line_then_predict(capsys, tmp_path, kind_d
         kind: None if k["calibration"] is None else k["calibration"]["n_calibration"]
         for kind, k in kinds.items()
     }
-    temperature = read_header(out)["extensions"]["experts"]["temperature"]
-    assert info["expert_gate_temperature"] == summary["expert_gate_temperature"] == temperature
-    assert main(["model", "info", str(out)]) == 0
-    assert f"gate temperature {temperature:.3g}" in " ".join(capsys.readouterr().out.split())
 
     record = tmp_path / "r.csv"
     x = case_signals(1.0, 0.5, np.random.default_rng(3), n=2000)

@@ -95,11 +95,6 @@ def info(
                 f"{k} ({', '.join(v)}; {_expert_interval(out['expert_intervals'].get(k))})"
                 for k, v in out["experts"].items()
             )
-            + (
-                f"; gate temperature {out['expert_gate_temperature']:.3g}"
-                if out["expert_gate_temperature"] is not None
-                else ""
-            )
             or "-",
         ),
         ("detector", _detector_text(out["detector"])),

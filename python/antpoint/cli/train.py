@@ -303,7 +303,6 @@ def train_command(
                 kind: info["subsets"]
                 for kind, info in model.extensions.get("experts", {}).get("kinds", {}).items()
             },
-            "expert_gate_temperature": model.extensions.get("experts", {}).get("temperature"),
         }
         echo_json(result)
         return
@@ -329,9 +328,7 @@ def train_command(
 
 
 def _experts_text(extensions: dict) -> str:
-    section = extensions.get("experts", {})
-    kinds = section.get("kinds", {})
+    kinds = extensions.get("experts", {}).get("kinds", {})
     if not kinds:
         return "none"
-    names = ", ".join(f"{k} ({', '.join(v['subsets'])})" for k, v in kinds.items())
-    return f"{names}; gate temperature {section.get('temperature', 1.0):.3g}"
+    return ", ".join(f"{k} ({', '.join(v['subsets'])})" for k, v in kinds.items())

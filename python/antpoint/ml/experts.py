@@ -7,22 +7,16 @@ the axis error markedly better. A model trained with experts (``antpoint train -
 therefore carries, beside its pooled network with the kind head, one regression network per
 fault kind, each trained on that kind's subsets alone, and predicts
 
-    y = p_none * pooled(x) + sum over kinds k of p_k * expert_k(x),   p = softmax(logits / T)
+    y = p_none * pooled(x) + sum over kinds k of p_k * expert_k(x)
 
-with the kind head's logits and a gate temperature T. The kind head learns only from cases
-whose kind is clear, so on the windows that leave it open (an inner spall out of the load zone,
-light wear) and under shifted conditions it is surer than it should be, and a sure wrong kind
-routes the window to the wrong expert. T is fitted at the end of training, on the validation
-part, as the one that gives the mixture the least squared error (:func:`fitted_temperature`;
-checkpoints from before it mix at T = 1). The kind the model reports is the head's own,
-untempered. A kind without an expert (none, or a kind the dataset
+with p the kind head's probabilities. A kind without an expert (none, or a kind the dataset
 lacks) keeps the pooled prediction; a window whose probability for a kind is below
 ``SKIP_WEIGHT`` is not run through that kind's expert (prediction time). Each expert reads
 the same inputs as the pooled network with its own standardisation and target scaling.
 
 In the checkpoint (docs/model_format.md) the experts are the extension ``experts``:
-``{"mix": "kind_probability", "temperature": T, "kinds": {kind: {"subsets": [...], "hidden":
-H, "layers": L, "training": {...}, "calibration": {...}}}}`` and their arrays
+``{"mix": "kind_probability", "kinds": {kind: {"subsets": [...], "hidden": H, "layers": L,
+"training": {...}, "calibration": {...}}}}`` and their arrays
 ``experts/<kind>/weights/<torch name>``, ``experts/<kind>/normalisation/<statistic>`` and
 ``experts/<kind>/calibration/<array>`` (the expert's own interval, for a record whose kind the
 user gives: ``predict --kind``). numpy only: prediction never imports torch.
@@ -30,7 +24,6 @@ user gives: ``predict --kind``). numpy only: prediction never imports torch.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,8 +41,6 @@ MIX = "kind_probability"
 EXPERT_KINDS = tuple(k for k in KINDS if k != "none")
 #: The kind probability below which a window skips that kind's expert (prediction time).
 SKIP_WEIGHT = 1e-6
-#: The gate temperatures training chooses from: 0.25 to 8 in 21 steps of 19 %, 1 among them.
-TEMPERATURES = tuple(float(t) for t in np.geomspace(0.25, 8.0, 21))
 
 
 @dataclass(frozen=True)
@@ -75,13 +66,11 @@ class Experts:
     """The experts of a model by kind, and how their predictions are mixed."""
 
     experts: dict[str, Expert]
-    #: The gate's temperature: the mixture weighs the experts by softmax(kind logits / T).
-    temperature: float = 1.0
 
     def mix(self, pooled: np.ndarray, kind_logits: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """The mixture of the pooled predictions (n, targets) and every expert's, weighted by
-        the kind head's probabilities at the gate's temperature (from its logits, (n, kinds))."""
-        p = softmax(kind_logits / self.temperature)
+        the kind head's probabilities (from its logits, (n, kinds))."""
+        p = softmax(kind_logits)
         out = np.array(pooled, dtype=float, copy=True)
         for kind, expert in self.experts.items():
             w = p[:, KINDS.index(kind)]
@@ -151,31 +140,4 @@ class Experts:
             if network.heads[REGRESSION_HEAD][0].shape[0] != len(model.targets):
                 raise ModelError(f"the {kind} expert does not predict the model's targets")
             experts[kind] = expert
-        temperature = section.get("temperature", 1.0)
-        if not (
-            isinstance(temperature, (int, float)) and math.isfinite(temperature) and temperature > 0
-        ):
-            raise ModelError(
-                f"the experts' gate temperature {temperature!r}: not a positive number"
-            )
-        return cls(experts, float(temperature)) if experts else None
-
-
-def fitted_temperature(
-    pooled: np.ndarray,
-    kind_logits: np.ndarray,
-    predictions: dict[str, np.ndarray],
-    y: np.ndarray,
-) -> float:
-    """The gate temperature (of :data:`TEMPERATURES`) whose mixture has the least squared error
-    against ``y`` (n, targets), from the pooled predictions, the kind logits and every expert's
-    predictions on the same windows (cases no network fitted: the validation part)."""
-
-    def squared_error(t: float) -> float:
-        p = softmax(kind_logits / t)
-        mixed = pooled + sum(
-            p[:, KINDS.index(kind), None] * (pred - pooled) for kind, pred in predictions.items()
-        )
-        return float(np.mean((mixed - y) ** 2))
-
-    return min(TEMPERATURES, key=squared_error)
+        return cls(experts) if experts else None

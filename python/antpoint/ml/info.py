@@ -58,13 +58,6 @@ def model_info(path: Path) -> dict[str, Any]:
             kind: (info.get("calibration") or {}).get("n_calibration")
             for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
         },
-        # The temperature the kind head's probabilities mix the experts at (1 in checkpoints
-        # from before it was fitted); None without experts.
-        "expert_gate_temperature": (
-            h["extensions"]["experts"].get("temperature", 1.0)
-            if h.get("extensions", {}).get("experts")
-            else None
-        ),
         "detector": _detector(h.get("extensions", {}).get("ood")),
     }
 

@@ -53,7 +53,7 @@ from antpoint.ml.data import (
     carve_calibration,
     carve_validation,
 )
-from antpoint.ml.experts import EXPERT_KINDS, MIX, Experts, fitted_temperature
+from antpoint.ml.experts import EXPERT_KINDS, MIX, Experts
 from antpoint.ml.experts import EXTENSION as EXPERTS_EXTENSION
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
 from antpoint.ml.kinds import (
@@ -291,26 +291,10 @@ def train(
     after_training(model, fit["x"], held_out, cal["x"], cal["y"], config.seed)
     if groups:
         train_experts(model, data, config, groups, on_epoch, on_batch, on_stage)
-        # The gate's temperature on the validation part (each expert carves the same parts of
-        # its subsets, same seed, so none fitted these cases), then the intervals again, now
-        # from the mixture, on the calibration part.
-        section = model.extensions[EXPERTS_EXTENSION]
-        section["temperature"] = gate_temperature(model, val["x"], val["y"])
+        # The intervals again, now from the mixture: the experts carve the same calibration
+        # part of each subset (same seed), so none of them fitted these cases either.
         fit_intervals(model, cal["x"], cal["y"])
     return model
-
-
-def gate_temperature(model: TrainedModel, windows: np.ndarray, y: np.ndarray) -> float:
-    """The temperature at which the kind head's probabilities mix the model's experts best on
-    ``windows`` with labels ``y`` (antpoint.ml.experts.fitted_temperature)."""
-    experts = model.experts
-    if experts is None:
-        raise ValueError("gate_temperature: the model has no experts")
-    inputs = build_inputs(windows, model.spec)
-    raw = model.heads(inputs)
-    pooled = model.norm.unscale_targets(raw[REGRESSION_HEAD])
-    predictions = {kind: e.predict(inputs) for kind, e in experts.experts.items()}
-    return fitted_temperature(pooled, raw[KIND_HEAD], predictions, y)
 
 
 def check_experts(data: Dataset, config: TrainConfig) -> dict[str, list[str]]:
