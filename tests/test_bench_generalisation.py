@@ -3,25 +3,15 @@ ranges, and a seed per shift that adding another shift does not move (the docs' 
 measured on datasets built with these seeds); its --workdir, which reuses a dataset or a model
 only for the spec it was built from."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
 from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
-
-BENCH = Path(__file__).resolve().parents[1] / "benches" / "bench_generalisation.py"
+from bench_modules import bench_module
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_generalisation", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up while it loads
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+    yield from bench_module("bench_generalisation")
 
 
 def test_every_shift_has_its_own_seed_and_the_first_thirteen_keep_theirs(bench):

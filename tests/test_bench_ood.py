@@ -2,27 +2,18 @@
 the noise its spec gives a case, drawn per record where a domain-randomised spec draws it (a
 record checked at the nominal speed fails the spectral check for the wrong reason)."""
 
-import importlib.util
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from antpoint.signal.units import STANDARD_GRAVITY
-
-BENCH = Path(__file__).resolve().parents[1] / "benches" / "bench_ood.py"
+from bench_modules import bench_module
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_ood", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+    yield from bench_module("bench_ood")
 
 
 def _model(spec: str):

@@ -1,28 +1,22 @@
 """The training-cases study: a share of one file's training split, or that split pooled with
 other draws, every model scored on the first file's untouched test split."""
 
-import importlib.util
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from antpoint.ml.data import load_dataset
+from bench_modules import BENCHES, bench_module
 from ml_fixtures import write_dataset
 
-BENCH = Path(__file__).resolve().parents[1] / "benches" / "study_training_cases.py"
+BENCH = BENCHES / "study_training_cases.py"
 
 
 @pytest.fixture(scope="module")
 def study():
-    spec = importlib.util.spec_from_file_location("study_training_cases", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+    yield from bench_module("study_training_cases")
 
 
 def test_a_share_of_the_training_split_leaves_the_test_split_alone(study, tmp_path):
