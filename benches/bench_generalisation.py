@@ -26,9 +26,14 @@ which fault it looks at (docs/learning.md). A model trained with ``--experts`` (
 spec's) holds these same models as its experts, to the last digit (the same settings, seed and
 cases), so the second table is also what ``antpoint predict --kind`` gives.
 
+With ``--draws N`` each training spec is built N times, each draw with its own seed
+(:func:`draw_seed`), and every model trains on the draws pooled (``antpoint train --dataset
+a.h5 --dataset b.h5``): N times the cases of the same conditions. Its own test split is then
+every draw's.
+
 Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scale 0.1]
-     [--shift-scale S] [--epochs 60] [--threads 1] [--build-threads 2] [--workdir bench_gen]
-     [--shifts a,b] [--no-per-subset]
+     [--shift-scale S] [--draws 1] [--epochs 60] [--threads 1] [--build-threads 2]
+     [--workdir bench_gen] [--shifts a,b] [--no-per-subset]
      [--json out.json] [--markdown out.md]
 
 The full-size run (``--scale 1``) builds 68,000 + 32,000 training cases and 17 shifted datasets;
@@ -51,7 +56,7 @@ import numpy as np
 
 from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
 from antpoint.dataset.spec import DatasetSpec, spec_to_toml
-from antpoint.ml.data import Dataset, load_dataset, subset_names
+from antpoint.ml.data import Dataset, load_dataset, load_datasets, subset_names
 from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, _flat, fit_baseline, r2, rmse
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.kinds import KIND_HEAD, has_kind_labels, kind_labels, softmax
@@ -67,6 +72,26 @@ TRAIN_OPTIONS: dict[str, dict[str, object]] = {
 PRESET_RPM = 300.0
 FLOOR_G = 5e-5
 SHIFT_SEED = 20250000
+#: Added to a training spec's seed once per draw after its first (``--draws``): far from the
+#: shifts' seeds and from the other studies' (study_record_kind adds 7,000,000).
+DRAW_SEED_OFFSET = 9_000_000
+
+
+def draw_seed(spec: DatasetSpec, draw: int) -> int:
+    """The seed of draw ``draw`` (0: the spec's own) of a training spec."""
+    return spec.seed + DRAW_SEED_OFFSET * draw
+
+
+def training_draws(spec: DatasetSpec, name: str, scale: float, draws: int, work: Path,
+                   threads: int) -> list[Path]:  # fmt: skip
+    """The training spec's dataset files, one per draw, built into ``work`` unless there."""
+    paths = [build_once(spec, work / f"train_{name}_s{scale:g}.h5", threads)]
+    for draw in range(1, draws):
+        again = with_seed(spec, draw_seed(spec, draw))
+        paths.append(build_once(again, work / f"train_{name}_s{scale:g}_draw{draw}.h5", threads))
+    return paths
+
+
 RIGHT = ("right_outer_x", "right_outer_y", "right_pedestal_y")
 
 
@@ -268,7 +293,7 @@ def _train_or_load(data: Dataset, path: Path, config) -> tuple:
 
 def per_subset(
     name: str,
-    data_path: Path,
+    data_paths: list[Path],
     stem: str,
     config,
     chosen: list[Shift],
@@ -283,8 +308,8 @@ def per_subset(
     out: dict = {"train_seconds": {}, "shifts": {"own": {"subsets": {}}}}
     for sh in chosen:
         out["shifts"][sh.key] = {"subsets": {}}
-    for sub in [s for s in load_dataset(data_path).subsets if s != "S0"]:
-        data = load_dataset(data_path, subsets=[sub])
+    for sub in [s for s in load_dataset(data_paths[0]).subsets if s != "S0"]:
+        data = load_datasets(data_paths, subsets=[sub])
         path = work / f"{stem}_{sub}.pt"
         alone = dataclasses.replace(config, kinds=False, experts=False)
         model, seconds = _train_or_load(data, path, alone)
@@ -313,6 +338,9 @@ def main() -> None:
     ap.add_argument("--train", default="paper-robust,paper")
     ap.add_argument("--scale", type=float, default=0.1)
     ap.add_argument("--shift-scale", type=float, default=None)
+    ap.add_argument(
+        "--draws", type=int, default=1, help="train on this many draws of each spec, pooled"
+    )
     ap.add_argument("--epochs", type=int, default=60)
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
@@ -330,6 +358,8 @@ def main() -> None:
     ap.add_argument("--json", default=None)
     ap.add_argument("--markdown", default=None)
     args = ap.parse_args()
+    if args.draws < 1:
+        ap.error("--draws: at least 1")
     shift_scale = args.scale if args.shift_scale is None else args.shift_scale
 
     import torch
@@ -356,12 +386,13 @@ def main() -> None:
 
     for name in args.train.split(","):
         spec = scaled(load_spec(name), args.scale)
-        data_path = build_once(spec, work / f"train_{name}_s{args.scale:g}.h5", args.build_threads)
+        data_paths = training_draws(spec, name, args.scale, args.draws, work, args.build_threads)
         options = TRAIN_OPTIONS.get(name, {})
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
+        tag += f"_draws-{args.draws}" if args.draws > 1 else ""
         digest = spec_digest(spec)
         model_path = work / f"model_{name}_s{args.scale:g}_{digest}_e{args.epochs}{tag}.pt"
-        data = load_dataset(data_path)
+        data = load_datasets(data_paths)
         config = TrainConfig(
             epochs=args.epochs,
             patience=args.patience,
@@ -378,7 +409,12 @@ def main() -> None:
             x_tr = np.concatenate([_flat(model, s.signals[s.train]) for s in data.subsets.values()])
             y_tr = np.concatenate([s.labels[s.train, 0] for s in data.subsets.values()])
             baseline = fit_baseline(x_tr, y_tr[:, None])[0]
-            entry: dict = {"train_seconds": seconds, "options": options, "shifts": {}}
+            entry: dict = {
+                "train_seconds": seconds,
+                "options": options,
+                "draws": [str(p) for p in data_paths],
+                "shifts": {},
+            }
             entry["shifts"]["own"] = {
                 "text": f"{name}: its own test split",
                 "inside": True,
@@ -397,7 +433,7 @@ def main() -> None:
         print(table(name, entry))
         if args.per_subset:
             alone = per_subset(
-                name, data_path, model_path.stem, config, chosen, shifted, work, args.threads
+                name, data_paths, model_path.stem, config, chosen, shifted, work, args.threads
             )
             for key, sh in entry["shifts"].items():
                 alone["shifts"][key].update(text=sh["text"], inside=sh["inside"])

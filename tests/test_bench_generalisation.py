@@ -91,3 +91,27 @@ def test_a_model_name_follows_its_training_spec(bench):
     assert bench.spec_digest(paper) == bench.spec_digest(load_spec("paper"))
     assert bench.spec_digest(paper) != bench.spec_digest(robust)
     assert bench.spec_digest(paper) != bench.spec_digest(scaled(paper, 0.5))
+
+
+def test_each_draw_of_a_training_spec_has_a_seed_no_shift_or_other_draw_has(bench):
+    shift_seeds = {bench.SHIFT_SEED + s.seed_offset for s in bench.shifts()}
+    for name in ("paper", "paper-robust"):
+        spec = load_spec(name)
+        seeds = [bench.draw_seed(spec, d) for d in range(4)]
+        assert seeds[0] == spec.seed and len(set(seeds)) == 4
+        assert not shift_seeds & set(seeds)
+        assert spec.seed + 7_000_000 not in seeds  # study_record_kind's records
+
+
+def test_the_draws_are_built_once_each_and_pool_for_training(bench, tmp_path):
+    from antpoint.ml.data import load_datasets
+
+    spec = _tiny(3)
+    paths = bench.training_draws(spec, "tiny", 1.0, 2, tmp_path, threads=1)
+    assert [p.name for p in paths] == ["train_tiny_s1.h5", "train_tiny_s1_draw1.h5"]
+    pooled = load_datasets(paths)
+    assert pooled.attrs["seeds"] == [3, bench.draw_seed(spec, 1)]
+    again = bench.training_draws(spec, "tiny", 1.0, 2, tmp_path, threads=1)
+    assert again == paths and all(
+        p.stat().st_mtime == q.stat().st_mtime for p, q in zip(paths, again)
+    )
