@@ -264,7 +264,7 @@ def load_datasets(
 
 
 def _check_poolable(first: Dataset, other: Dataset, earlier: list[str]) -> None:
-    where = f"{other.path}"
+    where = other.path
     for seen in earlier:
         if Path(seen).resolve() == Path(other.path).resolve():
             raise DatasetError(f"{where}: given twice; name each dataset file once")
