@@ -72,6 +72,7 @@ TRAIN_OPTIONS: dict[str, dict[str, object]] = {
 PRESET_RPM = 300.0
 FLOOR_G = 5e-5
 SHIFT_SEED = 20250000
+RIGHT = ("right_outer_x", "right_outer_y", "right_pedestal_y")
 #: Added to a training spec's seed once per draw after its first (``--draws``): far from the
 #: shifts' seeds and from the other studies' (study_record_kind adds 7,000,000).
 DRAW_SEED_OFFSET = 9_000_000
@@ -90,9 +91,6 @@ def training_draws(spec: DatasetSpec, name: str, scale: float, draws: int, work:
         again = with_seed(spec, draw_seed(spec, draw))
         paths.append(build_once(again, work / f"train_{name}_s{scale:g}_draw{draw}.h5", threads))
     return paths
-
-
-RIGHT = ("right_outer_x", "right_outer_y", "right_pedestal_y")
 
 
 @dataclass(frozen=True)
