@@ -246,7 +246,10 @@ def load_datasets(
         parts.append(part)
     if len(parts) == 1:
         return first
-    pooled = {name: _pool_subset([d.subsets[name] for d in parts]) for name in first.subsets}
+    # Subset by subset, each file's copy let go once pooled: the peak holds the files once and
+    # the largest subset twice, not every file twice.
+    names = list(first.subsets)
+    pooled = {name: _pool_subset([d.subsets.pop(name) for d in parts]) for name in names}
     machine = {**first.machine, **_trained_ranges(first.machine.get("config"), pooled)}
     attrs = {**first.attrs, "seeds": [d.attrs["seed"] for d in parts]}
     return Dataset(
