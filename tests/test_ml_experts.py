@@ -341,7 +341,7 @@ def test_a_healthy_subset_gets_no_kind_given(expert_model):
             "wear_depth_um": np.zeros_like(s3.all_labels["wear_depth_um"]),
         },
     )
-    r = SimpleNamespace(y_true=s3.labels[s3.test])
+    r = SimpleNamespace(name="S3", y_true=s3.labels[s3.test], inputs=None)
     assert kind_given_metrics(loaded, healthy, r, s3.signals[s3.test]) is None
     assert kind_given_metrics(loaded, s3, r, s3.signals[s3.test]) is not None
 

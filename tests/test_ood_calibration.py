@@ -484,7 +484,11 @@ def test_evaluates_coverage_is_that_of_the_intervals_predict_gives(tmp_path):
     result = evaluate(model, data, baseline=False)
     for name, r in result.subsets.items():
         r = dataclasses.replace(
-            r, test_idx=r.test_idx[:80], y_true=r.y_true[:80], y_pred=r.y_pred[:80]
+            r,
+            test_idx=r.test_idx[:80],
+            y_true=r.y_true[:80],
+            y_pred=r.y_pred[:80],
+            inputs=r.inputs[:80],
         )
         windows = data.subsets[name].signals[r.test_idx]
         inside = []

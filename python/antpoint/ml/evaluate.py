@@ -66,6 +66,9 @@ class SubsetResult:
     #: Every head's raw output on the test windows (the network's one pass; the kind and
     #: width heads are scored from it by :func:`classify`).
     heads: dict[str, np.ndarray] | None = None
+    #: The model's inputs of the test windows, as the network read them (the interval's
+    #: features and the experts read them again without rebuilding them).
+    inputs: np.ndarray | None = None
 
     def metrics(self, j: int = 0) -> dict:
         out: dict[str, object] = {
@@ -154,6 +157,7 @@ def _evaluate(model: Model, data: Dataset, baseline: bool, seed: int) -> Evaluat
             b_pred,
             sub.train.copy() if baseline else None,
             heads,
+            inputs,
         )
     return result
 
@@ -168,14 +172,14 @@ def calibration_metrics(
     from antpoint.ml.calibration import Calibration
 
     cal = Calibration.from_model(model)
-    return _coverage(model, cal, result.y_pred[:, j], result.y_true[:, j], windows, j)
+    return _coverage(model, cal, result.y_pred[:, j], result, windows, j)
 
 
 def _coverage(
     model: Model,
     cal: Calibration | None,
     predicted: np.ndarray,
-    truth: np.ndarray,
+    result: SubsetResult,
     windows: np.ndarray | None,
     j: int,
 ) -> dict[str, float | None]:
@@ -189,9 +193,10 @@ def _coverage(
     if windows is not None and cal.localized:
         # The features of the model's own inputs, as training calibrated and predict reads
         # them (a --log-rms model's frame RMS is its logarithm there).
-        features = frame_features(windows, model.spec, build_inputs(windows, model.spec))
+        features = frame_features(windows, model.spec, _inputs(model, result, windows))
         q = cal.local_quantiles(features)
     iv = cal.interval(pred, q)
+    truth = result.y_true[:, j]
     inside = (truth >= iv[:, 0]) & (truth <= iv[:, 1])
     return {
         "coverage_90": float(inside.mean()) if inside.size else None,
@@ -219,14 +224,26 @@ def kind_given_metrics(
     ):
         return None
     expert = experts.experts[kind]
-    predicted = expert.predict(build_inputs(windows, model.spec))[:, j]
+    predicted = expert.predict(_inputs(model, result, windows))[:, j]
     truth = result.y_true[:, j]
     return {
         "kind": kind,
         "rmse_arcsec": rmse(truth, predicted),
         "r2": r2(truth, predicted),
-        **_coverage(model, expert.calibration, predicted, truth, windows, j),
+        **_coverage(model, expert.calibration, predicted, result, windows, j),
     }
+
+
+def _inputs(model: Model, result: SubsetResult, windows: np.ndarray) -> np.ndarray:
+    """The test windows' model inputs: those :func:`evaluate` kept, or built from ``windows``."""
+    if result.inputs is None:
+        return build_inputs(windows, model.spec)
+    if result.inputs.shape[0] != windows.shape[0]:
+        raise ValueError(
+            f"{result.name}: {windows.shape[0]} windows but {result.inputs.shape[0]} kept inputs; "
+            "cut every per-window field of the result alike"
+        )
+    return result.inputs
 
 
 # ------------------------------------------------------------------ the fault's kind and width
