@@ -306,7 +306,7 @@ def per_subset(
     out: dict = {"train_seconds": {}, "shifts": {"own": {"subsets": {}}}}
     for sh in chosen:
         out["shifts"][sh.key] = {"subsets": {}}
-    for sub in [s for s in load_dataset(data_paths[0]).subsets if s != "S0"]:
+    for sub in [s for s in subset_names(data_paths[0]) if s != "S0"]:
         data = load_datasets(data_paths, subsets=[sub])
         path = work / f"{stem}_{sub}.pt"
         alone = dataclasses.replace(config, kinds=False, experts=False)

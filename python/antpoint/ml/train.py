@@ -537,7 +537,7 @@ def _fit_network(
             "n_calibration": int(cal["y"].shape[0]),
             "device": str(device),
         },
-        "dataset": {"path": data.path, "paths": list(data.paths or (data.path,)), **data.attrs},
+        "dataset": {"path": data.path, "paths": list(data.paths), **data.attrs},
         "machine": data.machine,
     }
     model = TrainedModel(
