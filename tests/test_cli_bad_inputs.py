@@ -296,3 +296,22 @@ def test_an_output_folder_that_refuses_writing_is_one_line(capsys, tmp_path, mon
     assert main([*SIM, "--out", str(tmp_path / "x.h5")]) == 1
     assert "is not writable" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["train", "evaluate"])
+def test_a_dataset_larger_than_the_free_memory_is_refused_before_it_is_read(
+    capsys, tmp_path, fx, model, monkeypatch, command
+):
+    from antpoint import limits
+
+    monkeypatch.setattr(limits, "machine_memory", lambda: (1000, 10**9))
+    args = {
+        "train": ["train", "--dataset", str(fx / "d.h5"), "--out", str(tmp_path / "m.pt")],
+        "evaluate": ["evaluate", "--model", str(model), "--dataset", str(fx / "d.h5"),
+                     "--json"],
+    }[command]  # fmt: skip
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and err.count("\n") == 1, err
+    assert "of memory; this machine has 1 kB available" in err
+    assert list(tmp_path.iterdir()) == []

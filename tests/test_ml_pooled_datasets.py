@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from antpoint.errors import DatasetError
-from antpoint.ml.data import load_dataset, load_datasets
+from antpoint.ml.data import TRAINING_COPIES, load_dataset, load_datasets, signals_size
 from ml_fixtures import write_dataset
 
 
@@ -152,3 +152,40 @@ def test_train_refuses_the_same_draw_twice_in_one_line(capsys, tmp_path, two_dra
     err = capsys.readouterr().err
     assert code == 1 and err.startswith("error:") and err.count("\n") == 1, err
     assert "same seed" in err and not out.exists()
+
+
+# ------------------------------------------------------------------------- memory
+
+
+def test_the_signals_size_is_read_from_the_shapes_for_the_chosen_subsets_and_channels(two_draws):
+    a, b = two_draws
+    loaded = load_datasets([a, b], ["S1"], channels=["left_outer_x"])
+    sub = loaded.subsets["S1"]
+    chosen = signals_size([a, b], ["S1"], ["left_outer_x"])
+    assert chosen == (sub.signals.shape[0], sub.signals.nbytes)
+    every = load_datasets([a, b])
+    assert signals_size([a, b]) == (
+        sum(s.signals.shape[0] for s in every.subsets.values()),
+        sum(s.signals.nbytes for s in every.subsets.values()),
+    )
+
+
+def test_train_refuses_files_larger_than_the_free_memory_before_reading_them(
+    capsys, tmp_path, two_draws, monkeypatch
+):
+    from antpoint import limits
+    from antpoint.cli.app import main
+
+    a, b = two_draws
+    _, size = signals_size([a, b])
+    # Free memory for the signals once, but not for training's copy of them as well.
+    monkeypatch.setattr(limits, "machine_memory", lambda: (int(1.5 * size), 8 * size))
+    out = tmp_path / "m.pt"
+    code = main([str(x) for x in ["train", "--dataset", a, "--dataset", b, "--out", out]])
+    err = capsys.readouterr().err
+    assert code == 1 and err.startswith("error:") and err.count("\n") == 1, err
+    assert f"{a} + {b}: the signals of" in err and "held 2 times over would need" in err
+    assert not out.exists()
+    # The same files fit where twice their signals are free.
+    monkeypatch.setattr(limits, "machine_memory", lambda: (int(2.5 * size), 8 * size))
+    load_datasets([a, b], copies=TRAINING_COPIES)

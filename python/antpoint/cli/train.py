@@ -181,7 +181,7 @@ def train_command(
         raise ConfigError(f"--channel {twice}: given twice; name each channel once")
 
     from antpoint.ml.checkpoint import save_model
-    from antpoint.ml.data import load_datasets
+    from antpoint.ml.data import TRAINING_COPIES, load_datasets
     from antpoint.ml.train import (
         BatchReport,
         EpochReport,
@@ -214,7 +214,9 @@ def train_command(
     # Progress goes to stderr; stdout carries only the result (the table, or the JSON).
     console = Console()
     progress = Console(stderr=True)
-    data = load_datasets(dataset, subsets_argument(subset), channels=channel or None)
+    data = load_datasets(
+        dataset, subsets_argument(subset), channels=channel or None, copies=TRAINING_COPIES
+    )
     source = " + ".join(data.paths)
     check_experts(data, config)  # before any progress line: a refusal is one line
     sizes = ", ".join(

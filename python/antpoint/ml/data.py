@@ -18,12 +18,17 @@ import numpy as np
 
 from antpoint.errors import ConfigError, DatasetError
 from antpoint.h5check import dataset, number_attr
+from antpoint.limits import check_memory
 
 DATASET_FORMAT = "antpoint-dataset"
 DATASET_FORMAT_VERSIONS = (1,)
 DEFAULT_TARGETS = ("total_arcsec",)
 TARGET_NAMES = ("tilt_arcsec", "wobble_arcsec", "total_arcsec")
 VALIDATION_FRACTION = 0.15
+#: How many times training holds a dataset's signals at its peak: once as loaded, and once
+#: more as the fit, validation and calibration parts it copies out of them (the training
+#: split, 70 % of the cases); the features it builds from them are a few per cent more.
+TRAINING_COPIES = 2.0
 #: The share of each subset's training split kept apart for the calibrated intervals and the
 #: out-of-distribution thresholds (antpoint.ml.calibration): never fitted, never early-stopped on.
 CALIBRATION_FRACTION = 0.1
@@ -83,6 +88,37 @@ def subset_names(path: str | Path) -> list[str]:
     """The subset groups of a dataset file, in file order."""
     with _open(path) as f:
         return _subset_groups(f)
+
+
+def signals_size(
+    paths: Sequence[str | Path],
+    subsets: str | Sequence[str] = "all",
+    channels: Sequence[str] | None = None,
+) -> tuple[int, int]:
+    """(cases, bytes) of the float32 signals that loading these subsets of these files would
+    hold, from the files' shapes alone: nothing is read. A file that is no dataset raises what
+    loading it would; a subset without signals is left to the loader to report."""
+    import h5py
+
+    cases = size = 0
+    for path in paths:
+        with _open(path) as f:
+            available = _subset_groups(f)
+            for name in _wanted(subsets, available):
+                ds = f[name].get("signals") if name in available else None
+                if not isinstance(ds, h5py.Dataset) or len(ds.shape) != 3:
+                    continue
+                n_channels = len(channels) if channels else ds.shape[2]
+                cases += ds.shape[0]
+                size += ds.shape[0] * ds.shape[1] * n_channels * np.dtype(np.float32).itemsize
+    return cases, size
+
+
+def _wanted(subsets: str | Sequence[str], available: list[str]) -> list[str]:
+    """The subset names asked for: "all" is every subset of the file."""
+    if isinstance(subsets, str):
+        return available if subsets == "all" else [subsets]
+    return list(subsets)
 
 
 def _subset_groups(f) -> list[str]:
@@ -165,10 +201,7 @@ def load_dataset(
     p = Path(path)
     with _open(p) as f:
         available = _subset_groups(f)
-        if isinstance(subsets, str):
-            wanted = available if subsets == "all" else [subsets]
-        else:
-            wanted = list(subsets)
+        wanted = _wanted(subsets, available)
         if not wanted:
             raise DatasetError(f"{p}: holds no subsets")
         out: dict[str, Subset] = {}
@@ -215,9 +248,14 @@ def load_datasets(
     *,
     channels: Sequence[str] | None = None,
     targets: Sequence[str] = DEFAULT_TARGETS,
+    copies: float = 1.0,
 ) -> Dataset:
     """Load the same subsets from several files built from one spec with different seeds, and
     pool them: more cases of the same machine and conditions.
+
+    Before anything is read, the signals' size (:func:`signals_size`) times ``copies``, how
+    many times the caller will hold them at its peak (training: :data:`TRAINING_COPIES`), is
+    checked against the memory free now; a ConfigError says what it would need.
 
     Each file keeps its own split: a case of a file's test part is never trained on. The
     pooled subset holds the first file's cases, then the second's, and so on, with each file's
@@ -232,6 +270,11 @@ def load_datasets(
     """
     if not paths:
         raise DatasetError("give at least one dataset file")
+    cases, size = signals_size(paths, subsets, channels)
+    held = "" if copies == 1 else f" held {copies:g} times over"
+    check_memory(
+        copies * size, f"{' + '.join(map(str, paths))}: the signals of {cases:,} cases{held}"
+    )
     first = load_dataset(paths[0], subsets, channels=channels, targets=targets)
     parts = [first]
     for path in paths[1:]:
