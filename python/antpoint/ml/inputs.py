@@ -23,6 +23,7 @@ from antpoint.signal.features import (
     DEFAULT_HOP,
     FEATURE_NAMES,
     FEATURE_SET,
+    check_finite,
     extract_features,
     frame_signals,
     n_frames,
@@ -91,15 +92,35 @@ class InputSpec:
         return cls(**d)
 
 
+#: Windows per block when building inputs. The features' temporaries of one block (a few MB)
+#: stay in the cache; those of 20,000 windows at once (GB) are page faults, ten times slower
+#: for the same numbers (benches/bench_inputs.py).
+BLOCK_WINDOWS = 256
+
+
 def build_inputs(signals: np.ndarray, spec: InputSpec) -> np.ndarray:
-    """Windows (n, window_samples, channels) -> sequences (n, n_frames, n_inputs), float32."""
-    x = np.asarray(signals, dtype=float)
+    """Windows (n, window_samples, channels) -> sequences (n, n_frames, n_inputs), float32.
+
+    Built ``BLOCK_WINDOWS`` windows at a time: each window's sequence depends on that window
+    alone, so the blocks give the very numbers of one pass, in a fraction of its time and
+    memory."""
+    x = np.asarray(signals)
     if x.ndim != 3 or x.shape[1] != spec.window_samples or x.shape[2] != len(spec.channels):
         raise ConfigError(
             f"inputs: expected windows of shape (n, {spec.window_samples}, {len(spec.channels)}), "
             f"got {x.shape}"
         )
-    per_channel = np.moveaxis(x, 2, 1)  # (n, channels, samples)
+    if spec.kind == "features":
+        # Here, so that the error gives the index in the whole batch, not in a block.
+        check_finite(np.moveaxis(x, 2, 1))
+    out = np.empty((x.shape[0], spec.n_frames, spec.n_inputs), dtype=np.float32)
+    for i in range(0, x.shape[0], BLOCK_WINDOWS):
+        out[i : i + BLOCK_WINDOWS] = _block_inputs(x[i : i + BLOCK_WINDOWS], spec)
+    return out
+
+
+def _block_inputs(windows: np.ndarray, spec: InputSpec) -> np.ndarray:
+    per_channel = np.moveaxis(np.asarray(windows, dtype=float), 2, 1)  # (n, channels, samples)
     if spec.kind == "features":
         steps = frame_inputs(
             extract_features(per_channel, spec.fs, spec.frame_length, spec.hop), spec

@@ -142,7 +142,8 @@ def _haar_packet_energies(x: np.ndarray, level: int = _WP_LEVEL) -> np.ndarray:
     return np.sum(nodes * nodes, axis=-1)
 
 
-def _check_finite(x: np.ndarray) -> None:
+def check_finite(x: np.ndarray) -> None:
+    """A ConfigError naming how many values are NaN or Inf, and the index of the first."""
     finite = np.isfinite(x)
     if not finite.all():
         first = tuple(int(i) for i in np.argwhere(~finite)[0])
@@ -167,7 +168,7 @@ def features_of_frames(frames: np.ndarray, fs: float) -> np.ndarray:
         raise ConfigError(f"frames: need a last axis of at least 2 samples, got shape {x.shape}")
     if not (np.isfinite(fs) and fs > 0):
         raise ConfigError(f"fs: must be a positive sample rate in Hz, got {fs}")
-    _check_finite(x)
+    check_finite(x)
     n = x.shape[-1]
     out = np.empty(x.shape[:-1] + (N_FEATURES,))
 
@@ -235,5 +236,5 @@ def extract_features(
     """
     x = np.asarray(x, dtype=float)
     # Checked here too so that the error gives the index in the signal, not in a frame.
-    _check_finite(x)
+    check_finite(x)
     return features_of_frames(frame_signals(x, frame_length, hop), fs)
