@@ -121,7 +121,7 @@ def test_the_noise_test_flags_windows_buried_in_noise_at_its_measured_rate():
     assert noise_warning(like) is None
     # Stored and read back: the checkpoint's header carries the threshold.
     header, arrays = det.to_extension()
-    assert header["version"] == 2 and header["noise_threshold_flatness"] == det.noise_threshold
+    assert header["version"] == 3 and header["noise_threshold_flatness"] == det.noise_threshold
     back = WindowDetector.from_model(SimpleNamespace(extensions={"ood": header}, arrays=arrays))
     assert back is not None and back.noise_threshold == det.noise_threshold
 
@@ -138,7 +138,7 @@ def test_a_version_1_detector_loads_without_the_noise_test():
     del header["noise_threshold_flatness"]
     old = WindowDetector.from_model(SimpleNamespace(extensions={"ood": header}, arrays=arrays))
     assert old is not None and old.noise_threshold is None and old.method == "knn+level"
-    header["version"] = 3  # a later format this version cannot read: the box check instead
+    header["version"] = 4  # a later format this version cannot read: the box check instead
     later = SimpleNamespace(extensions={"ood": header}, arrays=arrays)
     assert WindowDetector.from_model(later) is None
 
@@ -520,3 +520,84 @@ def test_the_localized_interval_follows_the_kind_of_window():
         assert 0.86 <= c <= 0.94, (k, c)
     # The global bins alone cover the two kinds unevenly.
     assert coverage(cal, p[half:][test_kind == 0], y[half:][test_kind == 0]) > 0.97
+
+
+# ------------------------------------------------------------- a --log-rms model's level
+
+
+@pytest.fixture(scope="module")
+def log_rms_model(synthetic_dataset, tmp_path_factory):
+    """(model, checkpoint, dataset): the session's model again, trained with --log-rms."""
+    pytest.importorskip("torch")
+    from antpoint.ml.checkpoint import load_model, save_model
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.train import TrainConfig, train
+    from ml_fixtures import TRAIN_EPOCHS
+
+    data = load_dataset(synthetic_dataset, "all", channels=("left_outer_y",))
+    config = TrainConfig(epochs=TRAIN_EPOCHS, patience=TRAIN_EPOCHS, threads=1, log_rms=True)
+    path = save_model(train(data, config), tmp_path_factory.mktemp("logrms") / "m.pt")
+    return load_model(path), path, data
+
+
+def _test_windows(data) -> np.ndarray:
+    return np.concatenate([s.signals[s.test] for s in data.subsets.values()])
+
+
+def test_a_log_rms_models_frame_features_are_those_of_its_windows(log_rms_model):
+    """Its inputs hold log10 of the frame RMS; the summaries must read the RMS itself."""
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.ood import frame_features
+
+    model, _, data = log_rms_model
+    windows = _test_windows(data)
+    inputs = build_inputs(windows, model.spec)
+    from_windows = frame_features(windows, model.spec)
+    np.testing.assert_allclose(frame_features(windows, model.spec, inputs), from_windows,
+                               rtol=1e-5, atol=1e-9)  # fmt: skip
+    # What antpoint read before the fix: the logarithm as if it were the RMS.
+    blind = frame_features(windows, model.spec, inputs, level_blind=True)
+    np.testing.assert_allclose(blind[..., 0], np.log10(from_windows[..., 0]), atol=1e-5)
+
+
+def test_a_log_rms_models_detector_sees_a_record_in_the_wrong_unit(log_rms_model):
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.ood import check_windows, frame_features, level_blind, summaries
+
+    model, _, data = log_rms_model
+    assert model.extensions["ood"]["version"] == 3 and not level_blind(model)
+    windows = _test_windows(data)
+    # The level reference is the training windows' mean log10 RMS, not one value for all.
+    _, _, levels = summaries(frame_features(windows, model.spec))
+    reference = model.arrays["ood/level_reference"]
+    assert reference.min() >= levels.min() - 1 and reference.max() <= levels.max() + 1
+    assert np.unique(reference).size > reference.size // 2
+    for factor, most in ((1.0, 0.2), (9.80665, None), (1 / 9.80665, None)):
+        scaled = windows * factor
+        v = check_windows(model, scaled, build_inputs(scaled, model.spec))
+        assert v.level is not None
+        if most is not None:
+            assert v.level.mean() <= most
+        else:  # a record in g read as m/s^2, or the reverse
+            assert v.level.mean() > 0.5, factor
+
+
+def test_a_log_rms_checkpoint_from_before_the_fix_is_read_as_fitted_and_says_so(
+    capsys, tmp_path, log_rms_model
+):
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.ood import level_blind
+    from ml_fixtures import rewrite_checkpoint, write_csv
+
+    _, path, data = log_rms_model
+    old = rewrite_checkpoint(path, tmp_path / "old.pt",
+                             header=lambda h: h["extensions"]["ood"].update(version=2))  # fmt: skip
+    assert level_blind(load_model(old))
+    s = data.subsets["S1"]
+    csv = write_csv(tmp_path / "c.csv", s.signals[s.test[0], :, 0].astype(float))
+    code, out, err = _run(capsys, "predict", csv, "--model", old, "--json")
+    assert code == 0, err
+    warnings = json.loads(out)["warnings"]
+    assert any("level test cannot see the level" in w and "retrain" in w for w in warnings)
+    code, out, err = _run(capsys, "predict", csv, "--model", path, "--json")
+    assert not any("cannot see the level" in w for w in json.loads(out)["warnings"])

@@ -273,7 +273,7 @@ def calibrate(
     """The calibrated interval of ``model``'s own predictions (a model, or one of its experts)
     on the calibration part; None where the part is empty or too small."""
     from antpoint.ml.inputs import build_inputs
-    from antpoint.ml.ood import frame_features
+    from antpoint.ml.ood import model_features
 
     if not calibration_windows.shape[0]:
         return None
@@ -284,7 +284,7 @@ def calibrate(
     clip = bool(non_negative_targets(model)[j])
     if clip:
         predicted = np.maximum(predicted, 0.0)
-    features = frame_features(calibration_windows, model.spec, inputs)
+    features = model_features(model, calibration_windows, inputs)
     return fit_calibration(predicted, calibration_labels[:, j], name, clip, features=features)
 
 
@@ -305,15 +305,15 @@ def after_training(
     """
     from antpoint.errors import AntpointError
     from antpoint.ml.inputs import build_inputs
-    from antpoint.ml.ood import fit_detector, frame_features, spectral_flatness
+    from antpoint.ml.ood import fit_detector, model_features, spectral_flatness
     from antpoint.ml.spectral_check import shaft_line_reference
 
     spec = model.spec
     extensions = model.extensions
     fit_intervals(model, calibration_windows, calibration_labels)
     if fit_windows.shape[0] and heldout_windows.shape[0]:
-        ref = frame_features(fit_windows, spec, build_inputs(fit_windows, spec))
-        held = frame_features(heldout_windows, spec, build_inputs(heldout_windows, spec))
+        ref = model_features(model, fit_windows, build_inputs(fit_windows, spec))
+        held = model_features(model, heldout_windows, build_inputs(heldout_windows, spec))
         flatness = spectral_flatness(heldout_windows)
         header, arrays = fit_detector(ref, held, seed, flatness).to_extension()
         machine = (getattr(model, "meta", None) or {}).get("machine") or {}

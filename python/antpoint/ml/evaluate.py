@@ -184,16 +184,15 @@ def _coverage(
     j: int,
 ) -> dict[str, float | None]:
     from antpoint.ml.calibration import non_negative_targets
-    from antpoint.ml.ood import frame_features
+    from antpoint.ml.ood import model_features
 
     if cal is None or cal.target != model.targets[j]:
         return {"coverage_90": None, "interval_90_mean_width_arcsec": None}
     pred = np.maximum(predicted, 0.0) if non_negative_targets(model)[j] else predicted
     q = None
     if windows is not None and cal.localized:
-        # The features of the model's own inputs, as training calibrated and predict reads
-        # them (a --log-rms model's frame RMS is its logarithm there).
-        features = frame_features(windows, model.spec, _inputs(model, result, windows))
+        # The features of the model's own inputs, as training calibrated and predict reads them.
+        features = model_features(model, windows, _inputs(model, result, windows))
         q = cal.local_quantiles(features)
     iv = cal.interval(pred, q)
     truth = result.y_true[:, j]

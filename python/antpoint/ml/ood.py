@@ -69,9 +69,14 @@ import numpy as np
 from antpoint.ml.inputs import InputSpec, window_rms
 from antpoint.signal.features import N_FEATURES, extract_features
 
-#: ``extensions.ood`` version written; version 1 (without the noise test) still loads.
-OOD_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+#: ``extensions.ood`` version written. Version 3: a ``--log-rms`` model's summaries read its
+#: frame RMS. Versions 1 and 2 read the logarithm its inputs hold as if it were the RMS, and
+#: took its logarithm again: every frame under 1 m/s^2 had the same level, so their level test
+#: (and the calibration's neighbours, fitted beside it) could not see the level. Such a
+#: checkpoint is still read as it was fitted (:func:`level_blind`), with a warning. Version 1
+#: has no noise test.
+OOD_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 K_NEIGHBOURS = 5
 LEVEL_NEIGHBOURS = 20
 MAX_REFERENCE = 4000
@@ -93,14 +98,37 @@ _TINY = 1e-12
 # ------------------------------------------------------------------------- window summaries
 
 
-def frame_features(windows: np.ndarray, spec: InputSpec, inputs: np.ndarray | None = None):
+def frame_features(
+    windows: np.ndarray,
+    spec: InputSpec,
+    inputs: np.ndarray | None = None,
+    *,
+    level_blind: bool = False,
+):
     """(n, frames, channels, 10) features of the windows' frames; the model's own inputs are
-    reused where it reads the features."""
+    reused where it reads the features (a ``--log-rms`` model's RMS turned back from its
+    logarithm). ``level_blind``: leave that logarithm as the RMS, as the summaries of a
+    checkpoint of :func:`level_blind` were fitted."""
     n, c = windows.shape[0], windows.shape[2]
     if inputs is not None and spec.kind == "features":
-        return np.asarray(inputs, dtype=float).reshape(n, -1, c, N_FEATURES)
+        f = np.array(inputs, dtype=float).reshape(n, -1, c, N_FEATURES)  # a copy
+        if spec.log_rms and not level_blind:
+            f[..., 0] = 10.0 ** f[..., 0]
+        return f
     f = extract_features(np.moveaxis(windows, 2, 1), spec.fs, spec.frame_length, spec.hop)
     return np.moveaxis(f, 1, 2)
+
+
+def level_blind(model: Any) -> bool:
+    """Whether the model's detector and calibration were fitted on summaries without the
+    level: a ``--log-rms`` model whose ``extensions.ood`` is version 1 or 2 (OOD_VERSION)."""
+    ext = (getattr(model, "extensions", None) or {}).get("ood") or {}
+    return bool(model.spec.log_rms) and ext.get("version") in (1, 2)
+
+
+def model_features(model: Any, windows: np.ndarray, inputs: np.ndarray | None = None):
+    """:func:`frame_features` as the model's detector and calibration were fitted on them."""
+    return frame_features(windows, model.spec, inputs, level_blind=level_blind(model))
 
 
 def spectral_flatness(windows: np.ndarray) -> np.ndarray:
@@ -380,7 +408,7 @@ def check_windows(
         flagged, reasons = box_check(model, windows, inputs)
         return WindowVerdict(flagged, reasons, "box")
     if features is None:
-        features = frame_features(windows, model.spec, inputs)
+        features = model_features(model, windows, inputs)
     return det.verdict(features, windows)
 
 

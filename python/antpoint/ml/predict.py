@@ -45,7 +45,8 @@ from antpoint.ml.ood import (
     WindowVerdict,
     check_windows,
     describe,
-    frame_features,
+    level_blind,
+    model_features,
     noise_warning,
     record_out_of_distribution,
 )
@@ -454,6 +455,12 @@ def predict_record(
             else f"the record ({y.shape[0] / spec.fs:.3g} s) is shorter than the {minimum:.3g} s "
             f"(five shaft turns) that resolve its machine's lines"
         )
+    if verdict.method != "box" and level_blind(model):
+        warnings.append(
+            "the model's out-of-distribution level test cannot see the level (a --log-rms "
+            "model trained before antpoint fixed that test): a record in the wrong unit may "
+            "pass it; retrain the model, or give --units"
+        )
     if verdict.method == "box":
         warnings.append(
             "the model carries no out-of-distribution detector (a checkpoint from before it): "
@@ -619,7 +626,7 @@ def _predict_blocks(
                 raise InputFileError(f"{source}: the model's prediction is not a finite number")
             preds.append(out)
             faults.append(fault_outputs(model, inputs, raw))
-            features = frame_features(windows, model.spec, inputs)
+            features = model_features(model, windows, inputs)
             verdicts.append(check_windows(model, windows, inputs, features))
             q = None if cal is None else cal.local_quantiles(features)
             if q is not None:
