@@ -178,14 +178,17 @@ def test_train_refuses_files_larger_than_the_free_memory_before_reading_them(
 
     a, b = two_draws
     _, size = signals_size([a, b])
-    # Free memory for the signals once, but not for training's copy of them as well.
+    # Free memory for the signals once, but not for training's copies of them as well.
     monkeypatch.setattr(limits, "machine_memory", lambda: (int(1.5 * size), 8 * size))
     out = tmp_path / "m.pt"
     code = main([str(x) for x in ["train", "--dataset", a, "--dataset", b, "--out", out]])
     err = capsys.readouterr().err
     assert code == 1 and err.startswith("error:") and err.count("\n") == 1, err
-    assert f"{a} + {b}: the signals of" in err and "held 2 times over would need" in err
+    assert f"{a} + {b}: the signals of" in err
+    assert f"held {TRAINING_COPIES:g} times over would need" in err
     assert not out.exists()
-    # The same files fit where twice their signals are free.
-    monkeypatch.setattr(limits, "machine_memory", lambda: (int(2.5 * size), 8 * size))
+    # The same files fit where training's copies of their signals are free.
+    monkeypatch.setattr(
+        limits, "machine_memory", lambda: (int((TRAINING_COPIES + 0.5) * size), 8 * size)
+    )
     load_datasets([a, b], copies=TRAINING_COPIES)

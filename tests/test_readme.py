@@ -33,8 +33,16 @@ NOT_RUN = {
         "the full 68,000-case robust build: benches/bench_generalisation.py runs it"
     ),
     "antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts": (
-        "thirteen minutes on the full robust build above; tests/test_ml_experts.py trains with "
+        "twelve minutes on the full robust build above; tests/test_ml_experts.py trains with "
         "--experts on the command line"
+    ),
+    "antpoint dataset build --spec paper-robust --seed 7 --out robust_s7.h5": (
+        "a second full robust draw: benches/bench_generalisation.py --draws 2 builds one"
+    ),
+    "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --epochs 30 --out robust2.pt "
+    "--threads 1 --log-rms --stop-on mse --experts": (
+        "fifteen minutes on the two full robust draws above; tests/test_ml_pooled_datasets.py "
+        "trains on repeated --dataset on the command line"
     ),
     "antpoint predict --model robust.pt run.h5 --rpm 300 --kind outer --json": (
         "needs the robust model above; tests/test_ml_experts.py predicts --kind with experts on "

@@ -77,7 +77,7 @@ def evaluate_command(
     import torch
 
     from antpoint.ml.checkpoint import load_model
-    from antpoint.ml.data import load_datasets
+    from antpoint.ml.data import EVALUATE_COPIES, load_datasets
     from antpoint.ml.evaluate import calibration_metrics, evaluate, kind_given_metrics
     from antpoint.ml.train import subsets_argument
 
@@ -85,7 +85,13 @@ def evaluate_command(
         torch.set_num_threads(threads)
     model = load_model(model_path)
     wanted = subsets_argument(subset) if subset is not None else list(model.subsets)
-    data = load_datasets([dataset], wanted, channels=model.spec.channels, targets=model.targets)
+    data = load_datasets(
+        [dataset],
+        wanted,
+        channels=model.spec.channels,
+        targets=model.targets,
+        copies=EVALUATE_COPIES,
+    )
     if not math.isclose(data.fs, model.spec.fs) or data.n_samples != model.spec.window_samples:
         raise ModelError(
             f"{model_path}: the model reads {model.spec.window_samples} samples at "

@@ -25,10 +25,14 @@ DATASET_FORMAT_VERSIONS = (1,)
 DEFAULT_TARGETS = ("total_arcsec",)
 TARGET_NAMES = ("tilt_arcsec", "wobble_arcsec", "total_arcsec")
 VALIDATION_FRACTION = 0.15
-#: How many times training holds a dataset's signals at its peak: once as loaded, and once
-#: more as the fit, validation and calibration parts it copies out of them (the training
-#: split, 70 % of the cases); the features it builds from them are a few per cent more.
-TRAINING_COPIES = 2.0
+#: How many times its signals' size a command needs in memory beyond what it holds when it
+#: checks, measured (peak RSS, /usr/bin/time): training the robust model on one draw of
+#: ``paper-robust`` (163 MB of signals) peaked at 1.43 GB, on two draws at 2.16 GB, 4.5 times
+#: the second draw's signals (the loaded signals, the fit, validation and calibration parts
+#: copied out of them for the pooled network and again for each expert, their features in
+#: float64); evaluate 1.8 times (1.09 GB for ``paper``'s 77 MB, 1.24 GB for the robust draw).
+TRAINING_COPIES = 5.0
+EVALUATE_COPIES = 2.0
 #: The share of each subset's training split kept apart for the calibrated intervals and the
 #: out-of-distribution thresholds (antpoint.ml.calibration): never fitted, never early-stopped on.
 CALIBRATION_FRACTION = 0.1
