@@ -49,7 +49,7 @@ def test_model_info_gives_the_machine(capsys, trained_model):
     assert info["input"] == "features" and info["log_rms"] is False
     assert info["datasets"] == [{"path": data.path, "seed": data.attrs["seed"]}]
     detector = info["detector"]
-    assert detector["method"] == "knn+level+flatness" and detector["version"] == 2
+    assert detector["method"] == "knn+level+flatness" and detector["version"] == 3
     assert 0 <= detector["noise_false_alarm"] <= 1 and detector["n_heldout"] > 0
     code, out, _ = run(capsys, "model", "info", path)
     assert code == 0 and "speeds seen" in out and "left_outer_y (m/s^2)" in out
