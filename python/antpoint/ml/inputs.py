@@ -93,8 +93,8 @@ class InputSpec:
 
 
 #: Windows per block when building inputs. The features' temporaries of one block (a few MB)
-#: stay in the cache; those of 20,000 windows at once (GB) are page faults, ten times slower
-#: for the same numbers (benches/bench_inputs.py).
+#: stay in the cache; those of 36,000 windows at once (2.5 GB) are page faults, eight times
+#: slower for the same numbers (benches/bench_features.py).
 BLOCK_WINDOWS = 256
 
 
