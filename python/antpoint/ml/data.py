@@ -26,13 +26,15 @@ DEFAULT_TARGETS = ("total_arcsec",)
 TARGET_NAMES = ("tilt_arcsec", "wobble_arcsec", "total_arcsec")
 VALIDATION_FRACTION = 0.15
 #: How many times its signals' size a command needs in memory beyond what it holds when it
-#: checks, measured (peak RSS, /usr/bin/time): training the robust model on one draw of
-#: ``paper-robust`` (163 MB of signals) peaked at 1.43 GB, on two draws at 2.16 GB, 4.5 times
-#: the second draw's signals (the loaded signals, the fit, validation and calibration parts
-#: copied out of them for the pooled network and again for each expert, their features in
-#: float64); evaluate 1.8 times (1.09 GB for ``paper``'s 77 MB, 1.24 GB for the robust draw).
+#: checks (torch and the libraries are loaded by then: 0.55 GB), measured as the growth of the
+#: peak RSS (/usr/bin/time) with the dataset. Training the robust model on two draws of
+#: ``paper-robust`` instead of one (163 MB more signals): 1.43 -> 2.16 GB, 4.5 times (the loaded
+#: signals, the fit, validation and calibration parts copied out of them for the pooled
+#: network and again for each expert, their features in float64). Evaluating the ``paper``
+#: model on the ``paper`` dataset instead of a quarter of it (57.6 MB more): 0.85 -> 1.08 GB,
+#: 4.1 times (the test windows, their inputs, the baseline's flat features).
 TRAINING_COPIES = 5.0
-EVALUATE_COPIES = 2.0
+EVALUATE_COPIES = 5.0
 #: The share of each subset's training split kept apart for the calibrated intervals and the
 #: out-of-distribution thresholds (antpoint.ml.calibration): never fitted, never early-stopped on.
 CALIBRATION_FRACTION = 0.1
