@@ -556,7 +556,7 @@ def test_a_log_rms_models_frame_features_are_those_of_its_windows(log_rms_model)
     np.testing.assert_allclose(frame_features(windows, model.spec, inputs), from_windows,
                                rtol=1e-5, atol=1e-9)  # fmt: skip
     # What antpoint read before the fix: the logarithm as if it were the RMS.
-    blind = frame_features(windows, model.spec, inputs, level_blind=True)
+    blind = frame_features(windows, model.spec, inputs, blind=True)
     np.testing.assert_allclose(blind[..., 0], np.log10(from_windows[..., 0]), atol=1e-5)
 
 

@@ -103,16 +103,16 @@ def frame_features(
     spec: InputSpec,
     inputs: np.ndarray | None = None,
     *,
-    level_blind: bool = False,
+    blind: bool = False,
 ):
     """(n, frames, channels, 10) features of the windows' frames; the model's own inputs are
     reused where it reads the features (a ``--log-rms`` model's RMS turned back from its
-    logarithm). ``level_blind``: leave that logarithm as the RMS, as the summaries of a
-    checkpoint of :func:`level_blind` were fitted."""
+    logarithm). ``blind``: leave that logarithm as the RMS, as the summaries of a checkpoint
+    of :func:`level_blind` were fitted."""
     n, c = windows.shape[0], windows.shape[2]
     if inputs is not None and spec.kind == "features":
         f = np.array(inputs, dtype=float).reshape(n, -1, c, N_FEATURES)  # a copy
-        if spec.log_rms and not level_blind:
+        if spec.log_rms and not blind:
             f[..., 0] = 10.0 ** f[..., 0]
         return f
     f = extract_features(np.moveaxis(windows, 2, 1), spec.fs, spec.frame_length, spec.hop)
@@ -128,7 +128,7 @@ def level_blind(model: Any) -> bool:
 
 def model_features(model: Any, windows: np.ndarray, inputs: np.ndarray | None = None):
     """:func:`frame_features` as the model's detector and calibration were fitted on them."""
-    return frame_features(windows, model.spec, inputs, level_blind=level_blind(model))
+    return frame_features(windows, model.spec, inputs, blind=level_blind(model))
 
 
 def spectral_flatness(windows: np.ndarray) -> np.ndarray:
