@@ -340,6 +340,9 @@ def main() -> None:
         "--draws", type=int, default=1, help="train on this many draws of each spec, pooled"
     )
     ap.add_argument("--epochs", type=int, default=60)
+    ap.add_argument(
+        "--features", default=None, help="train every model on this feature set (ap10-v2)"
+    )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -385,7 +388,9 @@ def main() -> None:
     for name in args.train.split(","):
         spec = scaled(load_spec(name), args.scale)
         data_paths = training_draws(spec, name, args.scale, args.draws, work, args.build_threads)
-        options = TRAIN_OPTIONS.get(name, {})
+        options = dict(TRAIN_OPTIONS.get(name, {}))
+        if args.features:
+            options["features"] = args.features
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         tag += f"_draws-{args.draws}" if args.draws > 1 else ""
         digest = spec_digest(spec)

@@ -1,4 +1,4 @@
-"""The ap10-v1 features: hand-computed values, edge cases, framing and batching."""
+"""The ap10-v1 and ap10-v2 features: hand-computed values, edge cases, framing and batching."""
 
 from __future__ import annotations
 
@@ -13,8 +13,10 @@ from antpoint.signal.features import (
     DEFAULT_HOP,
     FEATURE_NAMES,
     FEATURE_SET,
+    FEATURE_SETS,
     N_FEATURES,
     extract_features,
+    feature_names,
     features_of_frames,
     frame_signals,
     n_frames,
@@ -32,6 +34,67 @@ def test_the_set_is_named_versioned_and_ten():
     assert FEATURE_SET == "ap10-v1"
     assert N_FEATURES == len(FEATURE_NAMES) == 10
     assert len(set(FEATURE_NAMES)) == 10
+
+
+def test_the_two_sets_differ_in_the_fifth_feature_alone():
+    assert list(FEATURE_SETS) == ["ap10-v1", "ap10-v2"]
+    v1, v2 = feature_names("ap10-v1"), feature_names("ap10-v2")
+    assert v1 == FEATURE_NAMES and len(v2) == len(set(v2)) == N_FEATURES
+    assert [i for i in range(N_FEATURES) if v1[i] != v2[i]] == [IDX["shape_factor"]]
+    assert v2[IDX["shape_factor"]] == "dc_factor"
+    with pytest.raises(
+        ConfigError, match="feature set 'ap10-v0': expected one of ap10-v1, ap10-v2"
+    ):
+        features_of_frames(np.ones(50), FS, "ap10-v0")
+
+
+def test_the_shape_factor_is_the_impulse_over_the_crest_factor():
+    """Why ap10-v2 drops it: (p / mean|x|) / (p / rms) is rms / mean|x|, so it adds nothing."""
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((200, 50)) * rng.uniform(0.01, 10, (200, 1)) + rng.normal(size=(200, 1))
+    x[::7, 20] += 30.0  # impacts, where the three ratios move most
+    f = features_of_frames(x, FS)
+    np.testing.assert_allclose(
+        f[:, IDX["shape_factor"]], f[:, IDX["impulse_factor"]] / f[:, IDX["crest_factor"]],
+        rtol=1e-12,
+    )  # fmt: skip
+
+
+def test_dc_factor_of_an_offset_sine_by_hand():
+    # c + A sin over whole periods: mean c, sigma A/sqrt2, rms sqrt(c^2 + A^2/2), so
+    # rms / sigma = sqrt(1 + 2 c^2 / A^2); 1 without the offset.
+    m, periods, a = 20, 10, 2.0
+    sine = a * np.sin(2 * np.pi * np.arange(m * periods) / m)
+    for c in (0.0, 1.5, -1.5, 4.0):
+        v1 = features_of_frames(c + sine, FS)
+        v2 = features_of_frames(c + sine, FS, "ap10-v2")
+        slot = IDX["shape_factor"]
+        assert v2[slot] == pytest.approx(math.sqrt(1 + 2 * c * c / (a * a)), rel=1e-12), c
+        others = [i for i in range(N_FEATURES) if i != slot]
+        np.testing.assert_array_equal(v2[others], v1[others])
+
+
+def test_dc_factor_is_free_of_scale_and_sign_and_zero_without_variance():
+    x = np.random.default_rng(6).normal(size=(20, 50)) + 0.7
+    dc = features_of_frames(x, FS, "ap10-v2")[:, IDX["shape_factor"]]
+    assert np.all(dc > 1.0)
+    # A record in other units, or a sensor mounted the other way round, reads the same.
+    for factor in (9.80665, 1e-3, -1.0):
+        np.testing.assert_allclose(
+            features_of_frames(factor * x, FS, "ap10-v2")[:, IDX["shape_factor"]], dc, rtol=1e-12
+        )
+    # The documented convention: no variance, a ratio over zero, 0.
+    assert features_of_frames(np.full(50, 0.1), FS, "ap10-v2")[IDX["shape_factor"]] == 0.0
+    assert np.all(features_of_frames(np.zeros((2, 50)), FS, "ap10-v2") == 0.0)
+
+
+def test_extract_features_computes_the_set_asked_for():
+    x = np.random.default_rng(7).normal(size=(2, 200)) + 0.5
+    v2 = extract_features(x, FS, feature_set="ap10-v2")
+    np.testing.assert_array_equal(
+        v2, features_of_frames(frame_signals(x, DEFAULT_FRAME_LENGTH, DEFAULT_HOP), FS, "ap10-v2")
+    )
+    assert not np.array_equal(v2, extract_features(x, FS))
 
 
 def test_sine_has_the_textbook_time_features():

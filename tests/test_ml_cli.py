@@ -70,6 +70,26 @@ def test_train_then_evaluate_json_and_plot(capsys, tmp_path, synthetic_dataset):
     assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 10_000
 
 
+def test_train_on_the_second_feature_set_and_predict_with_it(capsys, tmp_path, synthetic_dataset):
+    from antpoint.ml.data import load_dataset
+    from ml_fixtures import write_csv
+
+    model_path = tmp_path / "v2.pt"
+    code, out, err = run(capsys, "train", "--dataset", synthetic_dataset, "--out", model_path,
+                         "--channel", "left_outer_y", "--epochs", 2, "--threads", 1,
+                         "--features", "ap10-v2")  # fmt: skip
+    assert code == 0, err
+    assert load_model(model_path).spec.feature_set == "ap10-v2"
+    code, out, err = run(capsys, "model", "info", model_path, "--json")
+    assert code == 0, err
+    assert json.loads(out)["feature_set"] == "ap10-v2"
+    sub = load_dataset(synthetic_dataset, "S1", channels=("left_outer_y",)).subsets["S1"]
+    csv = write_csv(tmp_path / "r.csv", sub.signals[sub.test[0], :, 0].astype(float))
+    code, out, err = run(capsys, "predict", csv, "--model", model_path, "--json")
+    assert code == 0, err
+    assert json.loads(out)["axis_error_arcsec"]["median"] >= 0.0
+
+
 def test_evaluate_table_on_both_subsets(capsys, synthetic_dataset, trained_model):
     _, path, _ = trained_model
     code, out, err = run(
@@ -95,6 +115,8 @@ def test_evaluate_table_on_both_subsets(capsys, synthetic_dataset, trained_model
         ("not-a-dataset", "not a readable HDF5"),
         ("epochs", "--epochs"),
         ("device", "--device"),
+        ("features-of-raw", "--features ap10-v2: the raw input reads no features"),
+        ("features-unknown", "'ap10-v9' is not one of"),
     ],
 )
 def test_train_errors_are_one_line_and_write_nothing(
@@ -123,6 +145,10 @@ def test_train_errors_are_one_line_and_write_nothing(
         args[2] = bad
     elif case == "epochs":
         args[6] = 0
+    elif case == "features-of-raw":
+        args += ["--input", "raw", "--features", "ap10-v2"]
+    elif case == "features-unknown":
+        args += ["--features", "ap10-v9"]
     elif case == "device":
         args += ["--device", "cuda" if not torch.cuda.is_available() else "tpu"]
         match = "no CUDA device" if not torch.cuda.is_available() else "--device"

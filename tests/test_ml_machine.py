@@ -47,6 +47,7 @@ def test_model_info_gives_the_machine(capsys, trained_model):
     assert 280 <= low < high <= 320
     assert info["bearing"]["n_balls"] == 22  # the antenna preset's bearing
     assert info["input"] == "features" and info["log_rms"] is False
+    assert info["feature_set"] == "ap10-v1"
     assert info["datasets"] == [{"path": data.path, "seed": data.attrs["seed"]}]
     detector = info["detector"]
     assert detector["method"] == "knn+level+flatness" and detector["version"] == 3
@@ -54,7 +55,7 @@ def test_model_info_gives_the_machine(capsys, trained_model):
     code, out, _ = run(capsys, "model", "info", path)
     assert code == 0 and "speeds seen" in out and "left_outer_y (m/s^2)" in out
     assert "buried in noise" in out
-    assert "the ten features per frame" in out
+    assert "the ten ap10-v1 features per frame" in out
 
 
 def test_a_speed_outside_the_trained_range_is_refused(capsys, tmp_path, trained_model):

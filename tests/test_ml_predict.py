@@ -225,8 +225,9 @@ def test_noise_at_the_training_level_is_flagged_by_its_features(trained_model):
     assert not d["in_distribution"] and d["out_of_distribution_reasons"]
 
 
+@pytest.mark.parametrize("feature_set", ["ap10-v1", "ap10-v2"])
 @pytest.mark.parametrize("log_rms", [False, True])
-def test_a_records_windows_get_the_inputs_build_inputs_gives_them(log_rms):
+def test_a_records_windows_get_the_inputs_build_inputs_gives_them(log_rms, feature_set):
     """predict computes each frame of a record once (half-overlapping windows share half their
     frames): the inputs are those of build_inputs on the cut windows, whatever the input
     options of the model."""
@@ -234,9 +235,15 @@ def test_a_records_windows_get_the_inputs_build_inputs_gives_them(log_rms):
     from antpoint.ml.predict import n_windows, window_inputs
 
     spec = InputSpec(
-        kind="features", fs=FS, window_samples=N_SAMPLES, channels=("a", "b"), log_rms=log_rms
+        kind="features",
+        fs=FS,
+        window_samples=N_SAMPLES,
+        channels=("a", "b"),
+        log_rms=log_rms,
+        feature_set=feature_set,
     )
-    y = np.random.default_rng(3).normal(size=(5 * N_SAMPLES, 2))
+    # An offset, so that the DC factor of ap10-v2 is not 1 everywhere.
+    y = np.random.default_rng(3).normal(size=(5 * N_SAMPLES, 2)) + 0.3
     hop = N_SAMPLES // 2
     count = n_windows(y.shape[0], N_SAMPLES, hop)
     windows = cut_windows(y, N_SAMPLES, hop, 0, count)

@@ -525,9 +525,11 @@ def test_the_localized_interval_follows_the_kind_of_window():
 # ------------------------------------------------------------- a --log-rms model's level
 
 
-@pytest.fixture(scope="module")
-def log_rms_model(synthetic_dataset, tmp_path_factory):
-    """(model, checkpoint, dataset): the session's model again, trained with --log-rms."""
+@pytest.fixture(scope="module", params=["ap10-v1", "ap10-v2"])
+def log_rms_model(request, synthetic_dataset, tmp_path_factory):
+    """(model, checkpoint, dataset): the session's model again, trained with --log-rms, on
+    either feature set (ap10-v2's DC factor is a positive ratio the summaries log, like the
+    shape factor it replaces)."""
     pytest.importorskip("torch")
     from antpoint.ml.checkpoint import load_model, save_model
     from antpoint.ml.data import load_dataset
@@ -535,8 +537,10 @@ def log_rms_model(synthetic_dataset, tmp_path_factory):
     from ml_fixtures import TRAIN_EPOCHS
 
     data = load_dataset(synthetic_dataset, "all", channels=("left_outer_y",))
-    config = TrainConfig(epochs=TRAIN_EPOCHS, patience=TRAIN_EPOCHS, threads=1, log_rms=True)
+    config = TrainConfig(epochs=TRAIN_EPOCHS, patience=TRAIN_EPOCHS, threads=1, log_rms=True,
+                         features=request.param)  # fmt: skip
     path = save_model(train(data, config), tmp_path_factory.mktemp("logrms") / "m.pt")
+    assert load_model(path).spec.feature_set == request.param
     return load_model(path), path, data
 
 

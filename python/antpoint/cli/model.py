@@ -119,7 +119,11 @@ def _detector_text(d: dict | None) -> str:
 
 def _inputs_text(out: dict) -> str:
     net = out["network"]
-    what = "the ten features per frame" if out["input"] == "features" else "raw frames"
+    what = (
+        f"the ten {out.get('feature_set') or 'ap10-v1'} features per frame"
+        if out["input"] == "features"
+        else "raw frames"
+    )
     if out.get("log_rms"):
         what += ", the RMS as its logarithm"
     return f"{what}; GRU of {net.get('layers', '?')} x {net.get('hidden', '?')} units"

@@ -101,6 +101,13 @@ class InputKind(StrEnum):
     raw = "raw"
 
 
+class FeatureSet(StrEnum):
+    """The ten features per frame (antpoint.signal.features.FEATURE_SETS)."""
+
+    ap10_v1 = "ap10-v1"
+    ap10_v2 = "ap10-v2"
+
+
 class StopOn(StrEnum):
     """The validation loss early stopping watches: the whole loss, or the axis error's MSE."""
 

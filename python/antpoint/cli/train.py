@@ -29,6 +29,7 @@ from antpoint.cli.app import app
 from antpoint.cli.options import (
     CHECKPOINT,
     Device,
+    FeatureSet,
     InputKind,
     StopOn,
     check_number,
@@ -109,10 +110,17 @@ def train_command(
     ] = None,
     input_kind: Annotated[
         InputKind,
-        typer.Option(
-            "--input", help="Network input per frame: the ten ap10-v1 features, or raw samples."
-        ),
+        typer.Option("--input", help="Network input per frame: the ten features, or raw samples."),
     ] = InputKind.features,
+    features: Annotated[
+        FeatureSet,
+        typer.Option(
+            "--features",
+            help="The ten features per frame: ap10-v1 (the paper's set), or ap10-v2 (the frame "
+            "mean as the DC factor in the shape factor's place: better wear under noise, "
+            "docs/learning.md). Only with --input features.",
+        ),
+    ] = FeatureSet.ap10_v1,
     batch_size: Annotated[int, typer.Option("--batch-size", help="Cases per optimiser step.")] = 32,
     hidden: Annotated[
         int,
@@ -199,6 +207,7 @@ def train_command(
         batch_size=batch_size,
         seed=seed,
         input_kind=input_kind.value,
+        features=features.value,
         device=device.value,
         threads=threads,
         hidden=hidden,

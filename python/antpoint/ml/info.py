@@ -35,6 +35,7 @@ def model_info(path: Path) -> dict[str, Any]:
         "window_samples": h["input"]["window_samples"],
         "input": h["input"]["kind"],
         "log_rms": bool(h["input"].get("log_rms", False)),
+        "feature_set": h["input"].get("feature_set") if h["input"]["kind"] == "features" else None,
         "network": h["network"],
         "training": {
             k: training.get(k)

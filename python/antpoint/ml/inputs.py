@@ -2,9 +2,10 @@
 
 A window of ``window_samples`` samples per channel is cut into frames (``frame_length``,
 ``hop``, as :mod:`antpoint.signal.features`); each frame becomes one time step. With
-``kind="features"`` (the paper's way) a step holds the ten ``ap10-v1`` features of every
-channel; with ``kind="raw"`` it holds the frame's raw samples of every channel. Either way the
-network sees (n_windows, n_frames, n_inputs).
+``kind="features"`` (the paper's way) a step holds the ten features of every channel (the set
+``feature_set``: ``ap10-v1``, or ``ap10-v2`` with the DC factor); with ``kind="raw"`` it holds
+the frame's raw samples of every channel. Either way the network sees (n_windows, n_frames,
+n_inputs).
 
 Everything here is numpy: the same code prepares training data, evaluation data and a record
 to predict, so the three cannot drift apart.
@@ -23,8 +24,10 @@ from antpoint.signal.features import (
     DEFAULT_HOP,
     FEATURE_NAMES,
     FEATURE_SET,
+    FEATURE_SETS,
     check_finite,
     extract_features,
+    feature_names,
     frame_signals,
     n_frames,
 )
@@ -65,6 +68,7 @@ class InputSpec:
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"input: {name} must be a positive integer, got {value!r}")
         n_frames(self.window_samples, self.frame_length, self.hop)  # raises on a bad framing
+        feature_names(self.feature_set)  # raises on a set this antpoint does not compute
 
     @property
     def n_frames(self) -> int:
@@ -72,7 +76,9 @@ class InputSpec:
 
     @property
     def n_inputs(self) -> int:
-        per_channel = len(FEATURE_NAMES) if self.kind == "features" else self.frame_length
+        per_channel = (
+            len(feature_names(self.feature_set)) if self.kind == "features" else self.frame_length
+        )
         return per_channel * len(self.channels)
 
     def to_dict(self) -> dict:
@@ -84,10 +90,10 @@ class InputSpec:
     def from_dict(cls, d: dict) -> InputSpec:
         d = dict(d)
         d["channels"] = tuple(d["channels"])
-        if d.get("kind") == "features" and d.get("feature_set") != FEATURE_SET:
+        if d.get("kind") == "features" and d.get("feature_set") not in FEATURE_SETS:
             raise ModelError(
                 f"the model was trained on feature set {d.get('feature_set')!r}; this antpoint "
-                f"computes {FEATURE_SET!r}: retrain the model"
+                f"computes {', '.join(FEATURE_SETS)}: retrain the model"
             )
         return cls(**d)
 
@@ -123,7 +129,8 @@ def _block_inputs(windows: np.ndarray, spec: InputSpec) -> np.ndarray:
     per_channel = np.moveaxis(np.asarray(windows, dtype=float), 2, 1)  # (n, channels, samples)
     if spec.kind == "features":
         steps = frame_inputs(
-            extract_features(per_channel, spec.fs, spec.frame_length, spec.hop), spec
+            extract_features(per_channel, spec.fs, spec.frame_length, spec.hop, spec.feature_set),
+            spec,
         )
     else:
         steps = frame_signals(per_channel, spec.frame_length, spec.hop)

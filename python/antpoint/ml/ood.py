@@ -3,10 +3,11 @@ and the record rule.
 
 Window detector (``extensions.ood`` of the checkpoint, fitted at the end of training)
 -----------------------------------------------------------------------------------
-Each window of the model's length becomes a summary of its frames' ten ``ap10-v1`` features
-per channel: the RMS as log10, the kurtosis, crest, impulse and shape factors as logs (they are
-ratios with heavy tails), the rest as they are; of each, the mean, the largest and the smallest
-value over the frames. Two tests use it:
+Each window of the model's length becomes a summary of its frames' ten features per channel
+(``ap10-v1`` or ``ap10-v2``): the RMS as log10, the kurtosis, crest and impulse factors and the
+fifth ratio (the shape or the DC factor) as logs (they are ratios with heavy tails), the rest
+as they are; of each, the mean, the largest and the smallest value over the frames. Two tests
+use it:
 
 1. **Unlike any training window.** The distance from the window's standardised summary to its
    :data:`K_NEIGHBOURS`-th nearest neighbour among a reference sample of the training windows
@@ -91,7 +92,8 @@ RECORD_FRACTION = 0.25
 NOISE_RECORD_FRACTION = 0.9
 # Windows scored at a time: the distance matrices stay a few tens of MB.
 _BLOCK = 1024
-_LOG_FEATURES = (1, 3, 4, 5)  # kurtosis, crest, impulse, shape factor: positive ratios
+# kurtosis, crest, impulse, and shape factor (ap10-v1) or DC factor (ap10-v2): positive ratios
+_LOG_FEATURES = (1, 3, 4, 5)
 _TINY = 1e-12
 
 
@@ -115,7 +117,9 @@ def frame_features(
         if spec.log_rms and not blind:
             f[..., 0] = 10.0 ** f[..., 0]
         return f
-    f = extract_features(np.moveaxis(windows, 2, 1), spec.fs, spec.frame_length, spec.hop)
+    f = extract_features(
+        np.moveaxis(windows, 2, 1), spec.fs, spec.frame_length, spec.hop, spec.feature_set
+    )
     return np.moveaxis(f, 1, 2)
 
 
@@ -499,10 +503,10 @@ def box_check(model: Any, windows: np.ndarray, inputs: np.ndarray) -> tuple[np.n
 
 
 def input_names(spec: InputSpec) -> list[str]:
-    from antpoint.signal.features import FEATURE_NAMES
+    from antpoint.signal.features import feature_names
 
     per = (
-        FEATURE_NAMES
+        feature_names(spec.feature_set)
         if spec.kind == "features"
         else [f"sample_{i}" for i in range(spec.frame_length)]
     )

@@ -651,7 +651,8 @@ def window_inputs(
     step = hop // spec.hop
     first, last = start * hop, (stop - 1) * hop + spec.window_samples
     segment = np.ascontiguousarray(y[first:last].T)  # (channels, samples)
-    frames = frame_inputs(extract_features(segment, spec.fs, spec.frame_length, spec.hop), spec)
+    features = extract_features(segment, spec.fs, spec.frame_length, spec.hop, spec.feature_set)
+    frames = frame_inputs(features, spec)
     index = np.arange(stop - start)[:, None] * step + np.arange(spec.n_frames)[None, :]
     steps = frames[:, index, :]  # (channels, windows, frames, 10)
     return np.moveaxis(steps, 0, 2).reshape(stop - start, spec.n_frames, -1).astype(np.float32)

@@ -70,7 +70,7 @@ from antpoint.ml.kinds import (
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
 from antpoint.ml.predictor import REGRESSION_HEAD
-from antpoint.signal.features import DEFAULT_HOP
+from antpoint.signal.features import DEFAULT_HOP, FEATURE_SET, feature_names
 
 DEVICES = ("auto", "cpu", "cuda")
 
@@ -96,6 +96,8 @@ class TrainConfig:
     stop_on: str = "sum"
     #: The frame RMS as its logarithm (antpoint.ml.inputs.InputSpec.log_rms).
     log_rms: bool = False
+    #: The ten features per frame, with ``input_kind="features"`` (antpoint.signal.features).
+    features: str = FEATURE_SET
     #: Frame step in samples of the input sequence (antpoint.ml.inputs; frames of 50 samples).
     hop: int = DEFAULT_HOP
     seed: int = 0
@@ -138,6 +140,12 @@ class TrainConfig:
         if not 0.0 <= self.calibration_fraction < 1.0:
             raise ConfigError(
                 f"calibration fraction: must lie in [0, 1), got {self.calibration_fraction}"
+            )
+        feature_names(self.features)
+        if self.features != FEATURE_SET and self.input_kind != "features":
+            raise ConfigError(
+                f"--features {self.features}: the raw input reads no features; drop --features "
+                "or use --input features"
             )
         if self.experts and not self.kinds:
             raise ConfigError(
@@ -391,6 +399,7 @@ def _fit_network(
         channels=data.channels,
         hop=config.hop,
         log_rms=config.log_rms and config.input_kind == "features",
+        feature_set=config.features if config.input_kind == "features" else FEATURE_SET,
     )
     rule = config.rule if learns_kinds(data, config) else None
 

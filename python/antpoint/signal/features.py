@@ -1,4 +1,4 @@
-"""The ten per-frame features the GRU sees: feature set ``ap10-v1``.
+"""The ten per-frame features the GRU sees: feature sets ``ap10-v1`` and ``ap10-v2``.
 
 The paper (NOTES item 19) extracts ten time, frequency and time-frequency features from each
 vibration record before the network, without listing them. This module fixes the choice as one
@@ -16,11 +16,22 @@ Time domain (level and impulsiveness: impacts raise the peak and the tails befor
 2. ``skewness``        1/N sum (x_i - mu)^3 / sigma^3
 3. ``crest_factor``    p / rms
 4. ``impulse_factor``  p / m_abs
-5. ``shape_factor``    rms / m_abs
+5. ``shape_factor``    rms / m_abs                               (``ap10-v1``)
+   ``dc_factor``       rms / sigma = sqrt(1 + mu^2 / sigma^2)       (``ap10-v2``, in its place)
+
+   The shape factor is the impulse factor over the crest factor, (p / m_abs) / (p / rms), so it
+   tells the network nothing the two do not. ``ap10-v2`` (``antpoint train --features``) puts in
+   its slot the one thing no other feature keeps: the frame's mean. Every spectral and
+   time-frequency feature removes it and the RMS mixes it with the variance, yet over a 5 ms
+   frame it is the vibration below the first spectral bin (200 Hz: the unbalance, the rotor's
+   slow modes, the ball pass), averaged over 50 samples, which lowers white noise by 17 dB. It
+   lifts the wear model under noise (docs/learning.md, "The frame mean"). 1 for a frame of zero
+   mean, a positive ratio like the crest and impulse factors.
 
 Frequency domain, from the power spectrum P_k = |DFT(w (x - mu))_k|^2 at f_k = k fs / N,
 k = 0..N/2, w a Hann window (a 50-sample frame leaks badly without one); the mean is removed
-because it is not vibration (``rms`` keeps it):
+because over a frame it is the slow vibration, not a line of the frame's own spectrum (``rms``
+and the DC factor keep it):
 
 6. ``spectral_centroid``  c = sum f_k P_k / sum P_k                          (Hz)
 7. ``spectral_spread``    sqrt(sum (f_k - c)^2 P_k / sum P_k)                (Hz)
@@ -40,10 +51,10 @@ orthogonal, so the sub-band energies E_j sum to the frame's energy:
 
 Conventions for degenerate frames (no NaN ever comes out): a ratio whose denominator is zero is
 0. So an all-zero frame gives ten zeros; a constant frame c != 0 gives rms |c|, crest, impulse
-and shape factor 1, and 0 for the moments (no variance) and for every spectral and
-time-frequency feature (nothing but the mean). A frame whose standard deviation is below
-1e-12 of its peak counts as constant, so floating-point residue of the mean is not analysed.
-Non-finite input (NaN, Inf) raises :class:`antpoint.errors.ConfigError`.
+and shape factor 1, and 0 for the moments and the DC factor (no variance) and for every
+spectral and time-frequency feature (nothing but the mean). A frame whose standard deviation
+is below 1e-12 of its peak counts as constant, so floating-point residue of the mean is not
+analysed. Non-finite input (NaN, Inf) raises :class:`antpoint.errors.ConfigError`.
 
 Example
 -------
@@ -59,6 +70,7 @@ import numpy as np
 
 from antpoint.errors import ConfigError
 
+#: The default set, the one every model trained before ``ap10-v2`` reads.
 FEATURE_SET = "ap10-v1"
 FEATURE_NAMES = (
     "rms",
@@ -72,7 +84,13 @@ FEATURE_NAMES = (
     "wp_high_band_ratio",
     "wp_energy_entropy",
 )
+#: Every set this antpoint computes, by name: ``ap10-v2`` differs in slot 5 alone.
+FEATURE_SETS = {
+    FEATURE_SET: FEATURE_NAMES,
+    "ap10-v2": FEATURE_NAMES[:5] + ("dc_factor",) + FEATURE_NAMES[6:],
+}
 N_FEATURES = len(FEATURE_NAMES)
+_SLOT5 = 5  # shape_factor (ap10-v1) or dc_factor (ap10-v2)
 
 # 50 samples = 5 ms at 10 kHz: enough for stable moments and a 200 Hz-bin spectrum, short
 # enough that a 20 ms record (200 samples) becomes a sequence of 7 frames at 50 % overlap.
@@ -153,8 +171,18 @@ def check_finite(x: np.ndarray) -> None:
         )
 
 
-def features_of_frames(frames: np.ndarray, fs: float) -> np.ndarray:
-    """The ten ``ap10-v1`` features of each frame: (..., frame_length) -> (..., 10).
+def feature_names(feature_set: str = FEATURE_SET) -> tuple[str, ...]:
+    """The names of a set's ten features, in order; a ConfigError for a set not computed here."""
+    try:
+        return FEATURE_SETS[feature_set]
+    except KeyError:
+        raise ConfigError(
+            f"feature set {feature_set!r}: expected one of {', '.join(FEATURE_SETS)}"
+        ) from None
+
+
+def features_of_frames(frames: np.ndarray, fs: float, feature_set: str = FEATURE_SET) -> np.ndarray:
+    """The ten features of each frame: (..., frame_length) -> (..., 10).
 
     Parameters
     ----------
@@ -162,7 +190,10 @@ def features_of_frames(frames: np.ndarray, fs: float) -> np.ndarray:
         Frames on the last axis (any leading batch shape).
     fs : float
         Sample rate in Hz (scales the two spectral features).
+    feature_set : str
+        ``ap10-v1`` (the default) or ``ap10-v2`` (:data:`FEATURE_SETS`).
     """
+    feature_names(feature_set)
     x = np.asarray(frames, dtype=float)
     if x.ndim < 1 or x.shape[-1] < 2:
         raise ConfigError(f"frames: need a last axis of at least 2 samples, got shape {x.shape}")
@@ -188,7 +219,10 @@ def features_of_frames(frames: np.ndarray, fs: float) -> np.ndarray:
     out[..., 2] = _ratio(np.mean(c2 * c, axis=-1), var**1.5)
     out[..., 3] = _ratio(peak, rms)
     out[..., 4] = _ratio(peak, mabs)
-    out[..., 5] = _ratio(rms, mabs)
+    if feature_set == FEATURE_SET:
+        out[..., _SLOT5] = _ratio(rms, mabs)
+    else:
+        out[..., _SLOT5] = _ratio(rms, np.sqrt(var))
 
     # Frequency domain.
     window = np.hanning(n + 2)[1:-1]  # Hann without its two zero end points: every sample counts
@@ -217,6 +251,7 @@ def extract_features(
     fs: float,
     frame_length: int = DEFAULT_FRAME_LENGTH,
     hop: int = DEFAULT_HOP,
+    feature_set: str = FEATURE_SET,
 ) -> np.ndarray:
     """Signals -> frames -> features: (..., n_samples) -> (..., n_frames, 10).
 
@@ -228,13 +263,15 @@ def extract_features(
         Sample rate in Hz.
     frame_length, hop : int
         Frame length and step in samples (defaults 50 and 25).
+    feature_set : str
+        ``ap10-v1`` (the default) or ``ap10-v2``.
 
     Returns
     -------
     np.ndarray
-        Features in the order of :data:`FEATURE_NAMES`.
+        Features in the order of ``feature_names(feature_set)``.
     """
     x = np.asarray(x, dtype=float)
     # Checked here too so that the error gives the index in the signal, not in a frame.
     check_finite(x)
-    return features_of_frames(frame_signals(x, frame_length, hop), fs)
+    return features_of_frames(frame_signals(x, frame_length, hop), fs, feature_set)
