@@ -44,6 +44,14 @@ NOT_RUN = {
         "fifteen minutes on the two full robust draws above; tests/test_ml_pooled_datasets.py "
         "trains on repeated --dataset on the command line"
     ),
+    "antpoint dataset build --spec paper-robust --seed 8 --out robust_s8.h5": (
+        "a third full robust draw: benches/bench_generalisation.py --draws 3 builds one"
+    ),
+    "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20 "
+    "--features ap10-v2 --out robust3.pt --threads 1 --log-rms --stop-on mse --experts": (
+        "fourteen minutes on the three full robust draws above; tests/test_ml_cli.py trains with "
+        "--features ap10-v2 on the command line"
+    ),
     "antpoint predict --model robust.pt run.h5 --rpm 300 --kind outer --json": (
         "needs the robust model above; tests/test_ml_experts.py predicts --kind with experts on "
         "the command line"

@@ -50,6 +50,10 @@ Examples:
 
   antpoint train --dataset paper.h5 --dataset paper_seed7.h5 --out model.pt
   (more cases: files of one spec built with different --seed, each keeping its own split)
+
+  antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20
+      --features ap10-v2 --out robust3.pt --threads 1 --log-rms --stop-on mse --experts
+  (three draws of paper-robust with the frame mean among the features: about 14 min here)
 """
 
 
