@@ -193,7 +193,7 @@ def features_of_frames(frames: np.ndarray, fs: float, feature_set: str = FEATURE
     feature_set : str
         ``ap10-v1`` (the default) or ``ap10-v2`` (:data:`FEATURE_SETS`).
     """
-    feature_names(feature_set)
+    names = feature_names(feature_set)
     x = np.asarray(frames, dtype=float)
     if x.ndim < 1 or x.shape[-1] < 2:
         raise ConfigError(f"frames: need a last axis of at least 2 samples, got shape {x.shape}")
@@ -219,9 +219,9 @@ def features_of_frames(frames: np.ndarray, fs: float, feature_set: str = FEATURE
     out[..., 2] = _ratio(np.mean(c2 * c, axis=-1), var**1.5)
     out[..., 3] = _ratio(peak, rms)
     out[..., 4] = _ratio(peak, mabs)
-    if feature_set == FEATURE_SET:
+    if names[_SLOT5] == "shape_factor":
         out[..., _SLOT5] = _ratio(rms, mabs)
-    else:
+    else:  # dc_factor
         out[..., _SLOT5] = _ratio(rms, np.sqrt(var))
 
     # Frequency domain.
