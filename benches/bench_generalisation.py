@@ -34,7 +34,7 @@ every draw's.
 Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scale 0.1]
      [--shift-scale S] [--draws 1] [--epochs 60] [--threads 1] [--build-threads 2]
      [--workdir bench_gen] [--shifts a,b] [--no-per-subset]
-     [--json out.json] [--markdown out.md]
+     [--features ap10-v2] [--train-seed 0] [--json out.json] [--markdown out.md]
 
 The full-size run (``--scale 1``) builds 68,000 + 32,000 training cases and 17 shifted datasets;
 docs/learning.md gives its figures and at which scale each was measured.
@@ -343,6 +343,7 @@ def main() -> None:
     ap.add_argument(
         "--features", default=None, help="train every model on this feature set (ap10-v2)"
     )
+    ap.add_argument("--train-seed", type=int, default=0, help="the networks' seed (train --seed)")
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -393,12 +394,14 @@ def main() -> None:
             options["features"] = args.features
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         tag += f"_draws-{args.draws}" if args.draws > 1 else ""
+        tag += f"_seed-{args.train_seed}" if args.train_seed else ""
         digest = spec_digest(spec)
         model_path = work / f"model_{name}_s{args.scale:g}_{digest}_e{args.epochs}{tag}.pt"
         data = load_datasets(data_paths)
         config = TrainConfig(
             epochs=args.epochs,
             patience=args.patience,
+            seed=args.train_seed,
             threads=args.threads,
             device="cpu",
             **options,  # type: ignore[arg-type]
