@@ -120,7 +120,7 @@ def _detector_text(d: dict | None) -> str:
 def _inputs_text(out: dict) -> str:
     net = out["network"]
     what = (
-        f"the ten {out.get('feature_set') or 'ap10-v1'} features per frame"
+        f"the ten {out['feature_set']} features per frame"
         if out["input"] == "features"
         else "raw frames"
     )

@@ -25,6 +25,7 @@ from antpoint.signal.features import (
     FEATURE_NAMES,
     FEATURE_SET,
     FEATURE_SETS,
+    N_FEATURES,
     check_finite,
     extract_features,
     feature_names,
@@ -76,9 +77,7 @@ class InputSpec:
 
     @property
     def n_inputs(self) -> int:
-        per_channel = (
-            len(feature_names(self.feature_set)) if self.kind == "features" else self.frame_length
-        )
+        per_channel = N_FEATURES if self.kind == "features" else self.frame_length
         return per_channel * len(self.channels)
 
     def to_dict(self) -> dict:

@@ -399,7 +399,7 @@ def _fit_network(
         channels=data.channels,
         hop=config.hop,
         log_rms=config.log_rms and config.input_kind == "features",
-        feature_set=config.features if config.input_kind == "features" else FEATURE_SET,
+        feature_set=config.features,  # check(): ap10-v1 unless the input is features
     )
     rule = config.rule if learns_kinds(data, config) else None
 
