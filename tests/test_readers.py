@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import h5py
 import numpy as np
 import pytest
@@ -78,6 +80,14 @@ def test_csv_non_uniform_time_is_rejected(tmp_path):
     p = write(tmp_path, "v.csv", "time,acc\n0,1\n1,2\n2.5,3\n3,4\n")
     with pytest.raises(InputFileError, match="not uniformly sampled"):
         read_signal(p)
+
+
+def test_csv_time_steps_past_the_float_range_are_rejected_without_a_warning(tmp_path):
+    p = write(tmp_path, "v.csv", "time,acc\n-1e308,1\n1e308,2\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's overflow in the step, before the check
+        with pytest.raises(InputFileError, match="step too large to be a sample time"):
+            read_signal(p)
 
 
 def test_csv_fs_that_disagrees_with_the_time_column(tmp_path):

@@ -293,12 +293,18 @@ def fs_from_time(where: str | Path, t: np.ndarray, what: str) -> float:
     t = np.asarray(t, dtype=float).ravel()
     if t.size < 2:
         raise InputFileError(f"{where}: the {what} has fewer than 2 samples")
-    dt = np.diff(t)
-    step = float(np.mean(dt))
-    if not (math.isfinite(step) and step > 0):
+    if not np.isfinite(t).all():
+        raise InputFileError(f"{where}: the {what} holds a value that is not finite (NaN or Inf)")
+    with np.errstate(over="ignore", invalid="ignore"):  # a step past the float range is inf
+        dt = np.diff(t)
+        step = float(np.mean(dt))
+        deviation = np.abs(dt - step)
+    if not math.isfinite(step):
+        raise InputFileError(f"{where}: the {what} has a step too large to be a sample time")
+    if not step > 0:
         raise InputFileError(f"{where}: the {what} does not increase")
-    worst = int(np.argmax(np.abs(dt - step)))
-    if abs(dt[worst] - step) > TIME_JITTER * step:
+    worst = int(np.argmax(deviation))
+    if deviation[worst] > TIME_JITTER * step:
         raise InputFileError(
             f"{where}: the {what} is not uniformly sampled (step {dt[worst]:g} s after sample "
             f"{worst}, mean {step:g} s); resample it first"
