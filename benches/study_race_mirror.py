@@ -28,12 +28,14 @@ spall subset, and ``--right`` correctly read ones drawn at random, as a comparis
 
 Run: python benches/study_race_mirror.py --model paper.pt --dataset paper.h5 [--right 30]
      [--wrong N] [--subsets S1,S2] [--threads 2] [--seed 0] [--json out.json]
+     [--plot out.png]; or --replot out.json --plot out.png to draw an earlier run
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import json
 import time
 
 import numpy as np
@@ -218,18 +220,54 @@ def summary(rows: list[dict]) -> dict:
     }
 
 
+def plot(out: dict, path: str) -> None:
+    """Per subset: each window's d' against its mismatch, misread and correctly read ones."""
+    from matplotlib.figure import Figure
+
+    names = list(out["subsets"])
+    fig = Figure(figsize=(5.0 * len(names), 4.0), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(names)))
+    for ax, name in zip(axes, names):
+        for (label, group), colour in zip(out["subsets"][name].items(), ("tab:red", "tab:blue")):
+            rows = group["rows"]
+            ax.plot([max(r["dprime"], 0.1) for r in rows], [r["mismatch_db"] for r in rows],
+                    "o", ms=4, alpha=0.7, color=colour, label=f"{label} ({len(rows)})")  # fmt: skip
+        ax.axvline(2.0, color="k", ls=":", lw=1)
+        ax.text(2.1, 0.02, "d' = 2", transform=ax.get_xaxis_transform(), fontsize="small")
+        ax.set_xscale("log")
+        ax.set_ylim(top=1.0, bottom=max(-60.0, ax.get_ylim()[0]))
+        ax.set(
+            title=f"{name}: the closest spall on the other race",
+            xlabel="d' (separation in noise units; 0.1: identical)",
+            ylabel="mismatch against the spall's energy (dB)",
+        )
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.savefig(path, dpi=110)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", required=True)
-    ap.add_argument("--dataset", required=True)
+    ap.add_argument("--model")
+    ap.add_argument("--dataset")
     ap.add_argument("--subsets", default="S1,S2")
     ap.add_argument("--right", type=int, default=30, help="correctly read windows per subset")
     ap.add_argument("--wrong", type=int, default=None, help="at most this many misread (all)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--plot", default=None, help="d' against the mismatch per window (PNG)")
+    ap.add_argument("--replot", default=None, help="draw --plot from a --json of an earlier run")
     args = ap.parse_args()
+    if args.replot:
+        if not args.plot:
+            raise SystemExit("--replot needs --plot")
+        with open(args.replot) as f:
+            plot(json.load(f), args.plot)
+        return
 
+    if not (args.model and args.dataset):
+        raise SystemExit("--model and --dataset are needed (or --replot)")
     model = load_model(args.model)
     data = load_dataset(args.dataset)
     spec = parse_spec(data.spec)
@@ -266,6 +304,8 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as f:
             f.write(dumps(out)[0] + "\n")
+    if args.plot:
+        plot(out, args.plot)
 
 
 if __name__ == "__main__":

@@ -76,3 +76,6 @@ def test_the_study_checks_that_the_simulation_gives_the_stored_window(study, tmp
     assert row["mismatch_db"] <= 0.5  # the best mirror is no worse than no spall at all
     with pytest.raises(SystemExit, match="does not give the stored record"):
         study.study(m, np.array([i]), 1.01 * stored)
+    out = {"subsets": {"S1": {"read right": {"summary": study.summary([row]), "rows": [row]}}}}
+    study.plot(out, str(tmp_path / "mirror.png"))
+    assert (tmp_path / "mirror.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
