@@ -52,7 +52,7 @@ from antpoint.ml.data import load_dataset
 from antpoint.ml.evaluate import classify
 from antpoint.ml.kinds import KINDS
 from antpoint.native_types import NativeCase
-from antpoint.physics.simulate import DOF_NAMES, STANDARD_GRAVITY, add_noise, simulate_batch
+from antpoint.physics.simulate import DOF_NAMES, add_noise, noise_variance, simulate_batch
 
 DEG = np.pi / 180.0
 OTHER = {"inner": "outer", "outer": "inner"}
@@ -186,8 +186,9 @@ def study(m: Mirrors, indices: np.ndarray, stored: np.ndarray) -> list[dict]:
         if not np.allclose(window, stored[j], rtol=1e-5, atol=1e-6 * np.abs(stored[j]).max()):
             raise SystemExit(f"{m.subset.name} case {i}: the simulation does not give the stored "
                              "record (another antpoint build or spec?)")  # fmt: skip
-        var = context[j].var(axis=0) / 10.0 ** (snr / 10.0) if snr is not None else 0.0
-        var = var + ((floor or 0.0) * STANDARD_GRAVITY) ** 2  # add_noise's variance, per channel
+        var = noise_variance(context[j], snr, floor)[0]  # (channels,)
+        if not np.all(var > 0):
+            raise SystemExit("the spec adds no noise to this case: d' has no scale")
         t0 = time.perf_counter()
         d2, ang, w, d = m.search(cases[j], int(starts[j]), a[j], a0[j], var)
         residual = a[j] - m.run([m.mirror(cases[j], ang, w, d)], starts[j : j + 1])[0]

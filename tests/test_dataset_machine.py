@@ -17,7 +17,12 @@ from antpoint.dataset.spec import load_spec, spec_from_toml, spec_to_toml
 from antpoint.errors import ConfigError
 from antpoint.physics.config import load_config
 from antpoint.physics.hertz import bearing_stiffness
-from antpoint.physics.simulate import STANDARD_GRAVITY, add_noise, bearing_frequencies
+from antpoint.physics.simulate import (
+    STANDARD_GRAVITY,
+    add_noise,
+    bearing_frequencies,
+    noise_variance,
+)
 from dataset_fixtures import read_all
 
 #: Another antenna: a bigger, slower bearing on a longer span (not a built-in preset).
@@ -202,6 +207,9 @@ def test_a_noise_floor_is_absolute_and_adds_in_power_to_the_snr_noise():
     both = add_noise(loud, 20.0, np.random.default_rng(1), floor_g=0.002) - loud
     expected = np.sqrt(loud.var(axis=0) / 100.0 + (0.002 * STANDARD_GRAVITY) ** 2)
     np.testing.assert_allclose(both.std(axis=0), expected, rtol=0.03)
+    # The variance add_noise draws with, as the race mirror study reads it.
+    np.testing.assert_allclose(noise_variance(loud, 20.0, 0.002)[0], expected**2, rtol=1e-12)
+    assert not noise_variance(loud, None, None).any()
 
 
 def test_the_paper_spec_is_what_it_was():

@@ -176,12 +176,20 @@ def add_noise(
     add in power, so one draw of standard normal noise is scaled by
     sqrt(power / 10^(snr/10) + (floor_g g)^2).
     """
+    variance = noise_variance(signals, snr_db, floor_g)
+    return signals + np.sqrt(variance) * rng.standard_normal(signals.shape)
+
+
+def noise_variance(signals: np.ndarray, snr_db: float | None, floor_g: float | None) -> np.ndarray:
+    """The variance per channel of the noise :func:`add_noise` draws for ``signals``, shaped
+    (..., 1, channels): each channel's variance over the samples ``snr_db`` below, plus the
+    floor's square. Zero where neither is given."""
     variance = np.zeros(signals.shape[:-2] + (1, signals.shape[-1]))
     if snr_db is not None:
         variance = variance + signals.var(axis=-2, keepdims=True) / 10.0 ** (snr_db / 10.0)
     if floor_g:
         variance = variance + (floor_g * STANDARD_GRAVITY) ** 2
-    return signals + np.sqrt(variance) * rng.standard_normal(signals.shape)
+    return variance
 
 
 @dataclass
