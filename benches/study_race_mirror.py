@@ -42,8 +42,13 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import norm
 
-from antpoint.dataset.chunk import native_cases, record_samples, record_starts
-from antpoint.dataset.sampling import noise_rng
+from antpoint.dataset.chunk import (
+    case_noise,
+    native_cases,
+    record_samples,
+    record_starts,
+    stored_record,
+)
 from antpoint.dataset.spec import DatasetSpec, parse_spec
 from antpoint.dataset.visibility import cut_records, twin_without_spall
 from antpoint.jsonsafe import dumps
@@ -52,7 +57,7 @@ from antpoint.ml.data import load_dataset
 from antpoint.ml.evaluate import classify
 from antpoint.ml.kinds import KINDS
 from antpoint.native_types import NativeCase
-from antpoint.physics.simulate import DOF_NAMES, add_noise, noise_variance, simulate_batch
+from antpoint.physics.simulate import DOF_NAMES, noise_variance, simulate_batch
 
 DEG = np.pi / 180.0
 OTHER = {"inner": "outer", "outer": "inner"}
@@ -92,12 +97,6 @@ class Mirrors:
     def cases(self, indices: np.ndarray) -> tuple[list[NativeCase], dict, np.ndarray]:
         cases, params = native_cases(self.spec, self.subset, indices)
         return cases, params, record_starts(self.spec, params, len(indices))
-
-    def noise(self, params: dict, j: int) -> tuple[float | None, float | None]:
-        """Case ``j``'s SNR (dB) and noise floor (g), as the build drew them."""
-        snr = params["noise_snr_db"][j] if "noise_snr_db" in params else self.spec.noise_snr_db
-        floor = params["noise_floor_g"][j] if "noise_floor_g" in params else self.spec.noise_floor_g
-        return snr, floor
 
     def mirror(self, case: NativeCase, angle: float, width: float, depth: float) -> NativeCase:
         m = copy.deepcopy(case)
@@ -180,9 +179,8 @@ def study(m: Mirrors, indices: np.ndarray, stored: np.ndarray) -> list[dict]:
     rows = []
     for j, i in enumerate(indices):
         # The case simulated again, with the build's own noise, must give the stored window.
-        snr, floor = m.noise(params, j)
-        rng = noise_rng(m.spec, m.subset, int(i))
-        window = add_noise(context[j], snr, rng, floor)[starts[j] : starts[j] + m.samples]
+        snr, floor = case_noise(m.spec, params, j)
+        window = stored_record(m.spec, m.subset, int(i), context[j], starts[j], (snr, floor))
         if not np.allclose(window, stored[j], rtol=1e-5, atol=1e-6 * np.abs(stored[j]).max()):
             raise SystemExit(f"{m.subset.name} case {i}: the simulation does not give the stored "
                              "record (another antpoint build or spec?)")  # fmt: skip

@@ -76,6 +76,33 @@ def record_starts(spec: DatasetSpec, params: dict[str, np.ndarray], cases: int) 
     return np.clip(starts, 0, last)
 
 
+def case_noise(
+    spec: DatasetSpec, params: dict[str, np.ndarray], j: int
+) -> tuple[float | None, float | None]:
+    """Case ``j``'s SNR (dB) and noise floor (g) among ``params``: drawn per case where the
+    spec's ``[random]`` draws them, else the spec's own."""
+    snr = params["noise_snr_db"][j] if "noise_snr_db" in params else spec.noise_snr_db
+    floor = params["noise_floor_g"][j] if "noise_floor_g" in params else spec.noise_floor_g
+    return snr, floor
+
+
+def stored_record(
+    spec: DatasetSpec,
+    subset: SubsetSpec,
+    index: int,
+    clean: np.ndarray,
+    start: int,
+    noise: tuple[float | None, float | None],
+) -> np.ndarray:
+    """The record a build stores for case ``index`` of ``subset``, from its clean simulated
+    context (samples, channels): the case's own noise (:func:`case_noise`), set by the whole
+    context's power, then the record's part from ``start``."""
+    snr, floor = noise
+    if snr is not None or floor:
+        clean = add_noise(clean, snr, noise_rng(spec, subset, index), floor)
+    return clean[start : start + record_samples(spec)]
+
+
 def base_config(spec: DatasetSpec) -> dict[str, Any]:
     """The spec's machine (its preset or config file, checked) with its record settings."""
     sim = {
@@ -253,12 +280,8 @@ def finish_chunk(run: IntegratedChunk) -> ChunkResult:
     signals = np.full((n, samples, len(columns)), np.nan, dtype=np.float32)
     params = p.params
     for j in np.flatnonzero(ok):
-        snr = params["noise_snr_db"][j] if "noise_snr_db" in params else spec.noise_snr_db
-        floor = params["noise_floor_g"][j] if "noise_floor_g" in params else spec.noise_floor_g
-        clean = measured[j]
-        if snr is not None or floor:  # over the whole context: its power sets the noise
-            clean = add_noise(clean, snr, noise_rng(spec, subset, p.start + int(j)), floor)
-        signals[j] = clean[p.starts[j] : p.starts[j] + samples]
+        noise = case_noise(spec, params, int(j))
+        signals[j] = stored_record(spec, subset, p.start + int(j), measured[j], p.starts[j], noise)
     timings["noise"] = time.perf_counter() - t0
 
     labels.update(run.visibility)
