@@ -97,11 +97,15 @@ def test_csv_fs_that_disagrees_with_the_time_column(tmp_path):
         read_signal(p, fs=2000.0)
 
 
-@pytest.mark.parametrize("text", ["", "# only a comment\n\n", "time,acc\n"])
+@pytest.mark.parametrize("text", ["", "# only a comment\n\n", "time,acc\n", "\x1c", "acc\n\x1c\n"])
 def test_empty_files(tmp_path, text):
+    # "\x1c" breaks a line for Python, not for the fast path's scan: numpy's loadtxt then warns
+    # "input contained no data"; the reader must say so itself, with no warning.
     p = write(tmp_path, "v.csv", text)
-    with pytest.raises(InputFileError, match="empty|no data rows"):
-        read_signal(p)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputFileError, match="empty|no data rows"):
+            read_signal(p)
 
 
 def test_missing_file_and_unknown_type(tmp_path):

@@ -24,6 +24,7 @@ import io
 import math
 import re
 import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -151,10 +152,20 @@ def _parse_fast(raw: bytes, where: str) -> _Table | None:
     if not body.strip():
         return None
     try:
-        data = np.loadtxt(
-            io.BytesIO(body), delimiter=delim, comments=None, ndmin=2, dtype=float, encoding=None
-        )
-    except (ValueError, IndexError, UnicodeDecodeError):
+        # A warning means loadtxt read the body otherwise than the line scan above: it breaks
+        # lines where Python's str.splitlines does (a lone \x1c is a line break to it, and a
+        # file of one is "no data"), so the slow path, which reports the file, decides.
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            data = np.loadtxt(
+                io.BytesIO(body),
+                delimiter=delim,
+                comments=None,
+                ndmin=2,
+                dtype=float,
+                encoding=None,
+            )
+    except (ValueError, IndexError, UnicodeDecodeError, Warning):
         return None
     if data.shape[1] != len(cells):
         return None  # rows wider or narrower than the header: the slow path decides
