@@ -259,7 +259,7 @@ def score(model, baseline, data: Dataset, everything: bool) -> dict:
         x = sub.signals[idx]
         y = sub.labels[idx, 0]
         inputs = build_inputs(x, model.spec)
-        predicted, raw = predict_with_heads(model, inputs)
+        predicted, raw = predict_with_heads(model, inputs, windows=x)
         base = baseline.predict(_flat(model, x, inputs))
         out["subsets"][name] = _scores(y, predicted[:, 0], base)
         if heads is not None and has_kind_labels(sub.all_labels):

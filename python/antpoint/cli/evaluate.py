@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -27,6 +27,8 @@ Examples:
   antpoint evaluate --model s1.pt --dataset paper.h5
 
   antpoint evaluate --model model.pt --dataset paper.h5 --json --plot evaluate.png
+
+  antpoint evaluate --model model.pt --dataset paper.h5 --confusion confusion.png
 """
 
 
@@ -54,6 +56,14 @@ def evaluate_command(
             "--plot", help="Write predicted-against-true and the loss curves to this image."
         ),
     ] = None,
+    confusion: Annotated[
+        Path | None,
+        typer.Option(
+            "--confusion",
+            help="Write the fault kind's confusion matrix (counts, recall per kind) to this "
+            "image; for a model with the kind head.",
+        ),
+    ] = None,
     baseline: Annotated[
         bool,
         typer.Option(
@@ -63,7 +73,9 @@ def evaluate_command(
     threads: Annotated[
         int | None, typer.Option("--threads", help="CPU threads for torch and the baseline.")
     ] = None,
-    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --plot.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Overwrite an existing --plot or --confusion.")
+    ] = False,
 ) -> None:
     """RMSE, R^2, interval coverage and fault-kind accuracy on the held-out test split.
 
@@ -71,7 +83,9 @@ def evaluate_command(
     90 % interval (coverage_90); the kind and width heads' accuracy and confusion matrix
     (classification) where the model has them."""
     check_outputs(
-        [("--plot", plot, IMAGE)], [("--model", model_path), ("--dataset", dataset)], force=force
+        [("--plot", plot, IMAGE), ("--confusion", confusion, IMAGE)],
+        [("--model", model_path), ("--dataset", dataset)],
+        force=force,
     )
     check_threads(threads)
     import torch
@@ -84,6 +98,8 @@ def evaluate_command(
     if threads is not None:
         torch.set_num_threads(threads)
     model = load_model(model_path)
+    if confusion is not None and model.fault_heads is None:
+        raise ModelError(f"--confusion: {model_path} has no kind head (trained with --no-kinds)")
     wanted = subsets_argument(subset) if subset is not None else list(model.subsets)
     data = load_datasets(
         [dataset],
@@ -101,7 +117,7 @@ def evaluate_command(
 
     j = model.target_index()
     subsets: dict[str, dict] = {}
-    out = {
+    out: dict[str, Any] = {
         "model": str(model_path),
         "dataset": str(dataset),
         "target": model.targets[j],
@@ -120,11 +136,20 @@ def evaluate_command(
         subsets[name] = entry
 
     classified = add_classification(model, data, out, result)
+    if confusion is not None and "classification" not in out:
+        raise ModelError(
+            f"--confusion: {model_path} has no kind head, or {dataset} lacks the labels of "
+            "what each record shows: there is no confusion matrix to draw"
+        )
 
     if plot is not None:
         from antpoint.ml.plotting import plot_evaluation
 
         plot_evaluation(result, model.history, plot, target_index=j)
+    if confusion is not None:
+        from antpoint.ml.plotting import plot_confusion
+
+        plot_confusion(out["classification"], confusion, f"{model_path.name} on {dataset.name}")
     if json_output:
         echo_json(out)
         return

@@ -97,6 +97,7 @@ def info(
             )
             or "-",
         ),
+        ("race network", _race_text(out["race"])),
         ("detector", _detector_text(out["detector"])),
         ("extensions", ", ".join(out["extensions"]) or "-"),
         ("written by", f"antpoint {out['antpoint_version']} (format {out['format_version']})"),
@@ -104,6 +105,17 @@ def info(
     for k, v in rows:
         t.add_row(k, v)
     Console().print(t)
+
+
+def _race_text(r: dict | None) -> str:
+    if not r:
+        return "-"
+    fit = r.get("n_fit") or {}
+    return (
+        f"{sum(fit.values())} spall windows from {len(r.get('datasets') or [])} file(s); best "
+        f"epoch {r.get('best_epoch')} of {r.get('epochs')}, validation accuracy "
+        f"{100 * (r.get('val_accuracy') or 0):.2f} %"
+    )
 
 
 def _detector_text(d: dict | None) -> str:

@@ -51,6 +51,10 @@ Examples:
   antpoint train --dataset paper.h5 --dataset paper_seed7.h5 --out model.pt
   (more cases: files of one spec built with different --seed, each keeping its own split)
 
+  antpoint train --dataset paper.h5 --out paper_race.pt --race --race-dataset paper_s7.h5
+      --race-dataset spall_s11.h5 ...
+  (the race network on more draws: which race a spall is on, docs/learning.md)
+
   antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20
       --features ap10-v2 --out robust3.pt --threads 1 --log-rms --stop-on mse --experts
   (three draws of paper-robust with the frame mean among the features: about 14 min here)
@@ -161,6 +165,27 @@ def train_command(
             "(paper-robust), at about 1.5 times the training time (docs/learning.md).",
         ),
     ] = False,
+    race: Annotated[
+        bool,
+        typer.Option(
+            "--race/--no-race",
+            help="Also train the race network: which race a spall is on, from the raw window "
+            "(a 1-D CNN that splits the kind head's spall probability). It needs many windows: "
+            "give it more draws with --race-dataset (docs/learning.md).",
+        ),
+    ] = False,
+    race_dataset: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--race-dataset",
+            help="A dataset of the same machine, channels and window whose spall windows "
+            "train the race network alone (not the GRU); repeat for more. Needs --race.",
+            show_default=False,
+        ),
+    ] = None,
+    race_epochs: Annotated[
+        int, typer.Option("--race-epochs", help="Epochs of the race network (cosine schedule).")
+    ] = 20,
     stop_on: Annotated[
         StopOn,
         typer.Option(
@@ -175,13 +200,19 @@ def train_command(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --out.")] = False,
 ) -> None:
     """Train the GRU axis-error model on a dataset and write a checkpoint."""
-    check_outputs([("--out", out, CHECKPOINT)], [("--dataset", d) for d in dataset], force=force)
+    race_files = list(race_dataset or [])
+    check_outputs(
+        [("--out", out, CHECKPOINT)],
+        [("--dataset", d) for d in dataset] + [("--race-dataset", d) for d in race_files],
+        force=force,
+    )
     for name, value in (
         ("epochs", epochs),
         ("patience", patience),
         ("seed", seed),
         ("batch-size", batch_size),
         ("hidden", hidden),
+        ("race-epochs", race_epochs),
     ):
         check_number(name, value)
     for name, weight in (("--kind-weight", kind_weight), ("--width-weight", width_weight)):
@@ -199,6 +230,7 @@ def train_command(
         EpochReport,
         TrainConfig,
         check_experts,
+        check_race,
         learns_kinds,
         resolve_device,
         subsets_argument,
@@ -221,6 +253,8 @@ def train_command(
         log_rms=log_rms,
         stop_on=stop_on.value,
         experts=experts,
+        race=race,
+        race_epochs=race_epochs,
     )
     config.check()
     resolve_device(device.value)  # --device cuda without CUDA fails before the dataset is read
@@ -232,6 +266,11 @@ def train_command(
     )
     source = " + ".join(data.paths)
     check_experts(data, config)  # before any progress line: a refusal is one line
+    race_data = [
+        load_datasets([f], subsets_argument(subset), channels=data.channels, copies=TRAINING_COPIES)
+        for f in race_files
+    ]
+    check_race(data, config, race_data)
     sizes = ", ".join(
         f"{n}: {s.train.size} train / {s.test.size} test" for n, s in data.subsets.items()
     )
@@ -286,7 +325,9 @@ def train_command(
 
     start = time.perf_counter()
     try:
-        model = train(data, config, on_epoch=show, on_batch=step, on_stage=stage)
+        model = train(
+            data, config, on_epoch=show, on_batch=step, on_stage=stage, race_data=race_data
+        )
     finally:
         bar.stop()
     elapsed = time.perf_counter() - start
@@ -318,6 +359,7 @@ def train_command(
                 kind: info["subsets"]
                 for kind, info in model.extensions.get("experts", {}).get("kinds", {}).items()
             },
+            "race": _race_json(model.extensions),
         }
         echo_json(result)
         return
@@ -334,6 +376,7 @@ def train_command(
         ),
         ("heads", ", ".join(model.net.head_names)),
         ("experts", _experts_text(model.extensions)),
+        ("race network", _race_text(model.extensions)),
         ("device", t["device"]),
         ("time", f"{elapsed:.1f} s"),
         ("checkpoint", str(out)),
@@ -347,3 +390,22 @@ def _experts_text(extensions: dict) -> str:
     if not kinds:
         return "none"
     return ", ".join(f"{k} ({', '.join(v['subsets'])})" for k, v in kinds.items())
+
+
+def _race_json(extensions: dict) -> dict | None:
+    t = extensions.get("race", {}).get("training")
+    if not t:
+        return None
+    keys = ("best_epoch", "epochs", "val_accuracy", "n_fit", "n_validation", "seconds")
+    return {k: t[k] for k in keys}
+
+
+def _race_text(extensions: dict) -> str:
+    t = extensions.get("race", {}).get("training")
+    if not t:
+        return "none"
+    n = sum(t["n_fit"].values())
+    return (
+        f"{n} spall windows, best epoch {t['best_epoch']} of {t['epochs']}, validation "
+        f"accuracy {100 * t['val_accuracy']:.2f} %"
+    )

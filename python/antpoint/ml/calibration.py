@@ -280,7 +280,7 @@ def calibrate(
     name = axis_target(model)
     j = model.targets.index(name)
     inputs = build_inputs(calibration_windows, model.spec)
-    predicted = model.predict_inputs(inputs)[:, j]
+    predicted = model.predict_inputs(inputs, windows=calibration_windows)[:, j]
     clip = bool(non_negative_targets(model)[j])
     if clip:
         predicted = np.maximum(predicted, 0.0)

@@ -144,7 +144,7 @@ def _evaluate(model: Model, data: Dataset, baseline: bool, seed: int) -> Evaluat
     for name, sub in data.subsets.items():
         windows = sub.signals[sub.test]
         inputs = build_inputs(windows, model.spec)
-        y_pred, heads = predict_with_heads(model, inputs)
+        y_pred, heads = predict_with_heads(model, inputs, windows=windows)
         b_pred = None
         if base is not None:
             x_te = _flat(model, windows, inputs)
@@ -294,7 +294,8 @@ def classify(
         done = evaluation.subsets.get(name) if evaluation is not None else None
         raw = done.heads if done is not None and done.heads else None
         if raw is None:
-            raw = model.heads(build_inputs(sub.signals[sub.test], model.spec))
+            windows = sub.signals[sub.test]
+            raw = predict_with_heads(model, build_inputs(windows, model.spec), windows=windows)[1]
         probs = softmax(raw[KIND_HEAD])
         spall = np.isin(kinds, [heads.classes.index(k) for k in SPALL_KINDS])
         width = sub.params.get(WIDTH_PARAM, np.full(sub.signals.shape[0], np.nan))[sub.test]

@@ -60,7 +60,17 @@ def model_info(path: Path) -> dict[str, Any]:
             for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
         },
         "detector": _detector(h.get("extensions", {}).get("ood")),
+        "race": _race(h.get("extensions", {}).get("race")),
     }
+
+
+def _race(section: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The race network's training in brief (antpoint.ml.race), or None without one."""
+    if not section:
+        return None
+    t = section.get("training", {})
+    keys = ("best_epoch", "epochs", "val_accuracy", "n_fit", "n_validation", "datasets")
+    return {k: t.get(k) for k in keys}
 
 
 def _datasets(dataset: dict[str, Any]) -> list[dict[str, Any]]:

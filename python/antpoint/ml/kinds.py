@@ -208,7 +208,10 @@ def fault_outputs(
     heads: FaultHeads | None = getattr(model, "fault_heads", None)
     if heads is None:
         return None
-    raw = model.heads(inputs) if raw is None else raw
+    if raw is None:
+        if getattr(model, "race", None) is not None:  # its kind logits need the windows too
+            raise ModelError("a model with a race network: pass raw from predict_with_heads")
+        raw = model.heads(inputs)
     probs = softmax(raw[KIND_HEAD]) if len(inputs) else np.empty((0, len(heads.classes)))
     width = None
     if heads.has_width:

@@ -29,6 +29,7 @@ from antpoint.ml.gru import NumpyGRU
 from antpoint.ml.inputs import InputSpec, Normalisation
 from antpoint.ml.kinds import KIND_HEAD, WIDTH_HEAD, FaultHeads
 from antpoint.ml.predictor import REGRESSION_HEAD, Predictor, Predicts
+from antpoint.ml.race import RaceNetwork
 
 HIDDEN_UNITS = 50
 GRU_LAYERS = 2
@@ -130,6 +131,11 @@ class TrainedModel(Predicts):
     def experts(self) -> Experts | None:
         """The per-kind experts attached after training (antpoint.ml.experts), or None."""
         return Experts.from_model(self)
+
+    @property
+    def race(self) -> RaceNetwork | None:
+        """The race network attached after training (antpoint.ml.race), or None."""
+        return RaceNetwork.from_model(self)
 
     def predictor(self) -> Predictor:
         """The numpy model of a checkpoint: these weights, this recipe, and the header that

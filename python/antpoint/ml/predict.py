@@ -621,7 +621,7 @@ def _predict_blocks(
                     "features (they overflow); is the record in m/s^2?"
                 )
             # The network once for every head
-            out, raw = predict_with_heads(model, inputs, kind=kind)
+            out, raw = predict_with_heads(model, inputs, kind=kind, windows=windows)
             if not np.isfinite(out).all():
                 raise InputFileError(f"{source}: the model's prediction is not a finite number")
             preds.append(out)

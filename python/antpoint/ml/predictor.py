@@ -22,6 +22,7 @@ from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
 if TYPE_CHECKING:
     from antpoint.ml.experts import Experts
     from antpoint.ml.kinds import FaultHeads
+    from antpoint.ml.race import RaceNetwork
 
 
 class Model(Protocol):
@@ -38,9 +39,14 @@ class Model(Protocol):
     @property
     def experts(self) -> Experts | None: ...
 
+    @property
+    def race(self) -> RaceNetwork | None: ...
+
     def heads(self, inputs: np.ndarray, batch_size: int = 4096) -> dict[str, np.ndarray]: ...
 
-    def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray: ...
+    def predict_inputs(
+        self, inputs: np.ndarray, batch_size: int = 4096, windows: np.ndarray | None = None
+    ) -> np.ndarray: ...
 
     def predict_windows(self, signals: np.ndarray) -> np.ndarray: ...
 
@@ -48,15 +54,30 @@ class Model(Protocol):
 
 
 def predict_with_heads(
-    model: Model, inputs: np.ndarray, batch_size: int = 4096, kind: str | None = None
+    model: Model,
+    inputs: np.ndarray,
+    batch_size: int = 4096,
+    kind: str | None = None,
+    windows: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """One pass of the network over unstandardised sequences (n, steps, n_inputs): the
     predictions (n, targets) in arcsec and every head's raw output (for the kind and width,
     :func:`antpoint.ml.kinds.fault_outputs`). With ``kind`` (one the model has an expert for),
-    the predictions are that expert's alone."""
+    the predictions are that expert's alone.
+
+    A model with a race network (antpoint.ml.race) also reads ``windows``, the signal windows
+    (n, samples, channels) the inputs were built from; its kind logits come back split."""
     if inputs.shape[0] == 0:
         return np.empty((0, len(model.targets))), {}
     raw = model.heads(inputs, batch_size)
+    race = model.race
+    if race is not None:
+        from antpoint.errors import ModelError
+        from antpoint.ml.kinds import KIND_HEAD
+
+        if windows is None or len(windows) != len(inputs):
+            raise ModelError("the model's race network reads the signal windows: pass them")
+        raw = {**raw, KIND_HEAD: race.split(raw[KIND_HEAD], windows)}
     predicted = model.norm.unscale_targets(raw[REGRESSION_HEAD])
     experts = model.experts
     if experts is not None and kind is not None:
@@ -75,14 +96,17 @@ class Predicts:
     spec: InputSpec
     targets: tuple[str, ...]
 
-    def predict_inputs(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
-        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec."""
+    def predict_inputs(
+        self, inputs: np.ndarray, batch_size: int = 4096, windows: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets) in arcsec
+        (``windows``: the signal windows they were built from, for a race network)."""
         # The subclasses are the Model (heads, norm, fault_heads, experts); this base is not.
-        return predict_with_heads(self, inputs, batch_size)[0]  # type: ignore[arg-type]
+        return predict_with_heads(self, inputs, batch_size, windows=windows)[0]  # type: ignore[arg-type]
 
     def predict_windows(self, signals: np.ndarray) -> np.ndarray:
         """Windows (n, window_samples, channels) -> predictions (n, targets) in arcsec."""
-        return self.predict_inputs(build_inputs(signals, self.spec))
+        return self.predict_inputs(build_inputs(signals, self.spec), windows=signals)
 
     def target_index(self, name: str = "total_arcsec") -> int:
         """Index of a target; the first one when ``name`` is not among them."""
@@ -133,6 +157,13 @@ class Predictor(Predicts):
         from antpoint.ml.experts import Experts
 
         return Experts.from_model(self)
+
+    @cached_property
+    def race(self) -> RaceNetwork | None:
+        """The race network (antpoint.ml.race), or None for a model without one."""
+        from antpoint.ml.race import RaceNetwork
+
+        return RaceNetwork.from_model(self)
 
     def heads(self, inputs: np.ndarray, batch_size: int = 4096) -> dict[str, np.ndarray]:
         """Every head's raw output for unstandardised sequences (n, steps, n_inputs)."""

@@ -70,6 +70,9 @@ from antpoint.ml.kinds import (
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
 from antpoint.ml.predictor import REGRESSION_HEAD
+from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
+from antpoint.ml.race import EXTENSION as RACE_EXTENSION
+from antpoint.ml.race_training import RaceConfig, RaceEpoch, fit_race_network, spall_windows
 from antpoint.signal.features import DEFAULT_HOP, FEATURE_SET, feature_names
 
 DEVICES = ("auto", "cpu", "cuda")
@@ -117,6 +120,11 @@ class TrainConfig:
     #: no better recall of the rarer spall kind on the paper dataset; off).
     balance_kinds: bool = False
     rule: KindRule = KindRule()
+    #: Also the race network (antpoint.ml.race): inner against outer from the raw window,
+    #: trained for ``race_epochs`` epochs on the spall windows of the training data and of
+    #: the extra datasets given to :func:`train` for it.
+    race: bool = False
+    race_epochs: int = RaceConfig.epochs
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -147,6 +155,11 @@ class TrainConfig:
                 f"--features {self.features}: the raw input reads no features; drop --features "
                 "or use --input features"
             )
+        if self.race and not self.kinds:
+            raise ConfigError(
+                "--race --no-kinds: the race network splits the kind head's spalls; drop --no-kinds"
+            )
+        RaceConfig(epochs=self.race_epochs).check()
         if self.experts and not self.kinds:
             raise ConfigError(
                 "--experts --no-kinds: the experts are mixed by the kind head; drop --no-kinds"
@@ -273,6 +286,7 @@ def train(
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
     on_stage: Callable[[str], None] | None = None,
+    race_data: Sequence[Dataset] = (),
 ) -> TrainedModel:
     """Train one model on all subsets in ``data`` (pooled); return it with its history.
 
@@ -289,10 +303,27 @@ def train(
         Called with a :class:`BatchReport` after each optimiser step.
     on_stage : callable, optional
         Called with a line when training moves on to another network (an expert).
+    race_data : datasets, optional
+        With ``config.race``: more datasets of the same machine, channels and window, whose
+        spall windows train the race network alone (their fit and validation parts).
     """
     config.check()
     groups = check_experts(data, config)
+    race_parts = check_race(data, config, race_data)
     model, fit, val, cal = _fit_network(data, config, on_epoch, on_batch)
+    if config.race:
+        if on_stage is not None:
+            on_stage("race network (inner against outer, from the raw window)")
+        sources = [*data.paths, *(p for extra in race_data for p in extra.paths)]
+        train_race(
+            model,
+            config,
+            [fit, *race_parts["fit"]],
+            [val, *race_parts["val"]],
+            sources,
+            on_epoch,
+            on_batch,
+        )
     # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
     # network never fitted.
     held_out = np.concatenate([val["x"], cal["x"]])
@@ -303,6 +334,78 @@ def train(
         # part of each subset (same seed), so none of them fitted these cases either.
         fit_intervals(model, cal["x"], cal["y"])
     return model
+
+
+def check_race(
+    data: Dataset, config: TrainConfig, race_data: Sequence[Dataset]
+) -> dict[str, list[dict[str, np.ndarray]]]:
+    """The fit and validation parts of the extra datasets for the race network, or a
+    ConfigError where it cannot learn: no kind labels, or a dataset of another machine."""
+    if race_data and not config.race:
+        raise ConfigError("--race-dataset: only the race network reads it; add --race")
+    if not config.race:
+        return {"fit": [], "val": []}
+    if not learns_kinds(data, config):
+        raise ConfigError(
+            f"--race: {data.path} lacks the fault_visibility_db/wear_depth_um labels the kind "
+            "head learns from (built before antpoint stored them): rebuild it, or drop --race"
+        )
+    parts: dict[str, list[dict[str, np.ndarray]]] = {"fit": [], "val": []}
+    fractions = (config.seed, config.validation_fraction, config.calibration_fraction)
+    for extra in race_data:
+        where = f"--race-dataset {extra.path}"
+        for what, mine, theirs in (
+            ("sample rate", data.fs, extra.fs),
+            ("window", data.n_samples, extra.n_samples),
+            ("channels", data.channels, extra.channels),
+            ("machine (config sha256)", _sha(data), _sha(extra)),
+        ):
+            if mine != theirs:
+                raise ConfigError(f"{where}: its {what} differs from the training data's")
+        if not learns_kinds(extra, config):
+            raise ConfigError(f"{where}: it lacks the kind labels (built before them)")
+        for part in ("fit", "val"):
+            parts[part].append(_pooled(extra, part, *fractions, config.rule))
+    return parts
+
+
+def _sha(data: Dataset) -> object:
+    return (data.machine or {}).get("config_sha256")
+
+
+def train_race(
+    model: TrainedModel,
+    config: TrainConfig,
+    fits: list[dict[str, np.ndarray]],
+    vals: list[dict[str, np.ndarray]],
+    sources: list[str],
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
+) -> None:
+    """Train the race network on the spall windows of ``fits`` (early-stopped on ``vals``) and
+    attach it to ``model`` (antpoint.ml.race)."""
+
+    def epoch_done(r: RaceEpoch) -> None:
+        if on_epoch is not None:
+            on_epoch(EpochReport(r.epoch, r.epochs, r.loss, r.val_loss, r.seconds, r.is_best))
+
+    def batch_done(epoch: int, epochs: int, batch: int, batches: int) -> None:
+        if on_batch is not None:
+            on_batch(BatchReport(epoch, epochs, batch, batches))
+
+    race_config = RaceConfig(epochs=config.race_epochs, seed=config.seed)
+    weights, record = fit_race_network(
+        spall_windows(fits), spall_windows(vals), race_config, epoch_done, batch_done
+    )
+    model.extensions[RACE_EXTENSION] = {
+        "classes": list(RACES),
+        "layers": [{"channels": c, "kernel": k, "stride": s} for c, k, s in CONV_LAYERS],
+        "hidden": HIDDEN,
+        "input": "the window, each channel's mean removed, over its RMS",
+        "split": "p(inner) + p(outer) of the kind head, shared as the race network reads it",
+        "training": {**record, "datasets": list(sources)},
+    }
+    model.arrays.update(RaceNetwork.arrays_of(weights))
 
 
 def check_experts(data: Dataset, config: TrainConfig) -> dict[str, list[str]]:
