@@ -60,6 +60,24 @@ def test_paper_spec_at_a_tiny_scale_with_a_seed(tmp_path, capsys):
     assert "different spec" in capsys.readouterr().err
 
 
+def test_subset_builds_those_subsets_alone_with_the_cases_of_the_whole_spec(tmp_path, capsys):
+    spec = write_tiny_spec(tmp_path)
+    whole, part = tmp_path / "whole.h5", tmp_path / "part.h5"
+    assert main(["dataset", "build", "--spec", str(spec), "--out", str(whole)]) == 0
+    argv = ["dataset", "build", "--spec", str(spec), "--out", str(part), "--subset", "S3,S1"]
+    assert main(argv) == 0
+    with h5py.File(whole, "r") as a, h5py.File(part, "r") as b:
+        assert sorted(k for k in b if k.startswith("S")) == ["S1", "S3"]
+        assert "[subsets.S2]" not in b.attrs["spec"]  # the file says what it holds
+        for name in ("S1", "S3"):  # each case as the whole spec builds it
+            assert (a[f"{name}/signals"][:] == b[f"{name}/signals"][:]).all()
+    capsys.readouterr()
+    for names, message in (("S1,S9", "no such subset; the spec has S1, S2, S3"),
+                           ("S1,S1", "named twice"), (" , ", "at least one")):  # fmt: skip
+        assert main([*argv[:-1], names, "--force"]) == 1
+        assert message in capsys.readouterr().err
+
+
 def test_bad_input_is_one_line_and_leaves_no_file(tmp_path, capsys):
     out = tmp_path / "d.h5"
     bad = write_tiny_spec(tmp_path, TINY_SPEC.replace("cases = 12", "cases = -3"))

@@ -180,7 +180,7 @@ def test_each_expert_carries_the_interval_of_its_own_predictions(expert_model):
             spec=loaded.spec,
             targets=loaded.targets,
             norm=expert.norm,
-            predict_inputs=lambda inputs, windows=None: expert.predict(inputs),
+            predict_inputs=lambda inputs, windows=None, e=expert: e.predict(inputs),
         )
         refit = calibrate(alone, sub.signals[cal], sub.labels[cal])
         assert refit is not None

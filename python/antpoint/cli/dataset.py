@@ -62,6 +62,8 @@ Examples:
 
   antpoint dataset build --out paper.h5 --resume
 
+  antpoint dataset build --spec paper --subset S1,S2 --seed 11 --out spall_s11.h5
+
   antpoint dataset build --spec my_spec.toml --out big.h5 --executor dask --scheduler tcp://host:8786
 """
 
@@ -79,6 +81,15 @@ def build(
         float, typer.Option("--scale", help="Multiply every case count (e.g. 0.01 for a demo).")
     ] = 1.0,
     seed: Annotated[int | None, typer.Option("--seed", help="Override the spec's seed.")] = None,
+    subset: Annotated[
+        str | None,
+        typer.Option(
+            "--subset",
+            help="Build only these subsets of the spec (comma list, e.g. S1,S2: spall windows "
+            "for train --race-dataset in half the time).",
+            show_default=False,
+        ),
+    ] = None,
     threads: Annotated[
         int | None,
         typer.Option(
@@ -135,7 +146,7 @@ def build(
     """
     from antpoint.dataset import build_dataset, load_spec, partial_path, scaled, with_seed
     from antpoint.dataset.executors import make_executor
-    from antpoint.dataset.spec import BUILTIN_SPECS
+    from antpoint.dataset.spec import BUILTIN_SPECS, only
 
     # An existing OUT is the builder's to judge (--resume of a complete file is no error).
     spec_file = None if spec in BUILTIN_SPECS else Path(spec)
@@ -145,6 +156,8 @@ def build(
     the_spec = scaled(load_spec(spec), scale)
     if seed is not None:
         the_spec = with_seed(the_spec, seed)
+    if subset is not None:
+        the_spec = only(the_spec, subset)
     # Checked (and dask imported) before the bar: a wrong option is one line, nothing started.
     try:
         the_executor = make_executor(executor.value, scheduler, workers)

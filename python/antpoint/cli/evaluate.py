@@ -149,7 +149,9 @@ def evaluate_command(
     if confusion is not None:
         from antpoint.ml.plotting import plot_confusion
 
-        plot_confusion(out["classification"], confusion, f"{model_path.name} on {dataset.name}")
+        c = out["classification"]
+        title = f"{model_path.name} on {dataset.name}\nfault kind, accuracy {c['accuracy']:.2%}"
+        plot_confusion(c, confusion, title)
     if json_output:
         echo_json(out)
         return

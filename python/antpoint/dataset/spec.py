@@ -554,6 +554,19 @@ def scaled(spec: DatasetSpec, scale: float) -> DatasetSpec:
     return dataclasses.replace(spec, subsets=subsets)
 
 
+def only(spec: DatasetSpec, names: str) -> DatasetSpec:
+    """The spec with only the subsets named in ``names`` (a comma list, e.g. ``S1,S2``), in
+    the spec's order; the file it builds stores this spec, so it says which it holds."""
+    wanted = [n.strip() for n in names.split(",") if n.strip()]
+    if not wanted:
+        raise ConfigError("--subset: name at least one subset, e.g. S1,S2")
+    for name in wanted:
+        spec.subset(name)  # an unknown name: one line that lists the spec's subsets
+    if len(set(wanted)) != len(wanted):
+        raise ConfigError(f"--subset {names}: a subset is named twice")
+    return dataclasses.replace(spec, subsets=tuple(s for s in spec.subsets if s.name in wanted))
+
+
 def with_seed(spec: DatasetSpec, seed: int) -> DatasetSpec:
     return dataclasses.replace(spec, seed=check_number("seed", seed))
 

@@ -26,6 +26,12 @@ With ``experts`` (``antpoint train --experts``), the pooled network is followed 
 regression network per fault kind, each trained the same way on that kind's subsets alone, and
 the calibrated intervals are fitted again on their mixture (:mod:`antpoint.ml.experts`).
 
+With ``race`` (``antpoint train --race``), the race network (:mod:`antpoint.ml.race`) follows
+the pooled network: a CNN on the raw window that shares the kind head's spall probability
+between the races, trained on the spall windows of the same fit and validation parts and of
+any extra datasets given for it (:mod:`antpoint.ml.race_training`); the intervals and the
+experts come after it and read its split.
+
 Reproducibility: the weights are initialised from ``torch.manual_seed(seed)`` and the batches
 are shuffled by a generator of their own seeded from ``seed``, so two runs with the same seed on
 the CPU give the same weights and the same loss history.
