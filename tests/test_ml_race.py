@@ -239,3 +239,21 @@ def test_evaluate_refuses_a_confusion_matrix_without_a_kind_head(trained_model, 
     assert main(["evaluate", "--model", str(path), "--dataset", data.path,
                  "--confusion", str(image)]) == 1  # fmt: skip
     assert "has no kind head" in capsys.readouterr().err and not image.exists()
+
+
+def test_a_race_network_that_reads_worse_than_the_kind_head_is_left_out(kind_dataset):
+    """150 cases a subset: 78 spall windows, too few for the race network, while the kind head
+    reads the impacts' spacing from its features."""
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.train import TrainConfig, train
+
+    lines: list[str] = []
+    config = TrainConfig(epochs=40, patience=40, seed=0, threads=1, kind_weight=1.0, race=True,
+                         race_epochs=3)  # fmt: skip
+    model = train(load_dataset(kind_dataset), config, on_stage=lines.append)
+    verdict = model.meta["training"]["race"]
+    assert verdict["attached"] is False
+    assert verdict["val_accuracy"] <= verdict["val_accuracy_kind_head"]
+    assert model.race is None and "race" not in model.extensions
+    assert not any(k.startswith("race/") for k in model.arrays)
+    assert any(line.startswith("race network left out") for line in lines)

@@ -359,7 +359,7 @@ def train_command(
                 kind: info["subsets"]
                 for kind, info in model.extensions.get("experts", {}).get("kinds", {}).items()
             },
-            "race": _race_json(model.extensions),
+            "race": _race_json(model.extensions, t.get("race")),
         }
         echo_json(result)
         return
@@ -392,18 +392,21 @@ def _experts_text(extensions: dict) -> str:
     return ", ".join(f"{k} ({', '.join(v['subsets'])})" for k, v in kinds.items())
 
 
-def _race_json(extensions: dict) -> dict | None:
+def _race_json(extensions: dict, verdict: dict | None) -> dict | None:
+    """The race network's training in brief; where it was left out, why (its validation
+    accuracy against the kind head's); None without --race."""
     t = extensions.get("race", {}).get("training")
     if not t:
-        return None
-    keys = ("best_epoch", "epochs", "val_accuracy", "n_fit", "n_validation", "seconds")
-    return {k: t[k] for k in keys}
+        return None if verdict is None else dict(verdict)
+    keys = ("best_epoch", "epochs", "val_accuracy", "val_accuracy_kind_head", "n_fit",
+            "n_validation", "seconds")  # fmt: skip
+    return {"attached": True, **{k: t[k] for k in keys}}
 
 
 def _race_text(extensions: dict) -> str:
     t = extensions.get("race", {}).get("training")
     if not t:
-        return "none"
+        return "none"  # not asked for, or left out (the line above says why)
     n = sum(t["n_fit"].values())
     return (
         f"{n} spall windows, best epoch {t['best_epoch']} of {t['epochs']}, validation "

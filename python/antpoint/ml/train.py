@@ -329,6 +329,7 @@ def train(
             sources,
             on_epoch,
             on_batch,
+            on_stage,
         )
     # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
     # network never fitted.
@@ -387,9 +388,15 @@ def train_race(
     sources: list[str],
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
-) -> None:
+    on_stage: Callable[[str], None] | None = None,
+) -> bool:
     """Train the race network on the spall windows of ``fits`` (early-stopped on ``vals``) and
-    attach it to ``model`` (antpoint.ml.race)."""
+    attach it to ``model`` (antpoint.ml.race), if it reads the races of the validation part
+    better than the kind head does; return whether it was attached.
+
+    Where it does not (too few spall windows: on one draw of ``paper`` it reads 93.8 %, the
+    kind head 98 %), a model with it would read the races worse than without it, so it is left
+    out, a line says why, and ``meta["training"]["race"]`` keeps both figures."""
 
     def epoch_done(r: RaceEpoch) -> None:
         if on_epoch is not None:
@@ -403,6 +410,22 @@ def train_race(
     weights, record = fit_race_network(
         spall_windows(fits), spall_windows(vals), race_config, epoch_done, batch_done
     )
+    kind_head = _kind_head_race_accuracy(model, vals)
+    record["val_accuracy_kind_head"] = kind_head
+    model.meta.setdefault("training", {})["race"] = {
+        "attached": record["val_accuracy"] > kind_head,
+        "val_accuracy": record["val_accuracy"],
+        "val_accuracy_kind_head": kind_head,
+    }
+    if record["val_accuracy"] <= kind_head:
+        if on_stage is not None:
+            n = sum(record["n_fit"].values())
+            on_stage(
+                f"race network left out: it reads {100 * record['val_accuracy']:.2f} % of the "
+                f"validation part's spall windows right, the kind head {100 * kind_head:.2f} %; "
+                f"{n} spall windows are too few: give it more with --race-dataset"
+            )
+        return False
     model.extensions[RACE_EXTENSION] = {
         "classes": list(RACES),
         "layers": [{"channels": c, "kernel": k, "stride": s} for c, k, s in CONV_LAYERS],
@@ -412,6 +435,23 @@ def train_race(
         "training": {**record, "datasets": list(sources)},
     }
     model.arrays.update(RaceNetwork.arrays_of(weights))
+    return True
+
+
+def _kind_head_race_accuracy(model: TrainedModel, vals: list[dict[str, np.ndarray]]) -> float:
+    """How many of the validation parts' spall windows the kind head alone puts on the right
+    race (the larger of its inner and outer probabilities)."""
+    right, total = 0, 0
+    for part in vals:
+        for label, race in enumerate(RACES):
+            windows = part["x"][part["kind"] == KINDS.index(race)]
+            if not len(windows):
+                continue
+            logits = model.heads(build_inputs(windows, model.spec))[KIND_HEAD]
+            columns = [KINDS.index(r) for r in RACES]
+            right += int((np.argmax(logits[:, columns], axis=1) == label).sum())
+            total += len(windows)
+    return right / total if total else 0.0
 
 
 def check_experts(data: Dataset, config: TrainConfig) -> dict[str, list[str]]:
