@@ -3,6 +3,8 @@ at 48 kHz.
 
 Run: python benches/bench_predict.py --model one_channel.pt --model three.pt [--repeat 7]
      [--kind wear]   (also predict --kind wear, for a model with experts)
+     [--spall inner] (the record of a 3 mm spall on that race of the left bearing: every
+                     window then shows a spall, so a race network runs on all of them)
 
 For each ``--model`` (repeatable: a one-channel and a three-channel model), writes in a
 temporary folder a 10 s record at 10 kHz of the model's channels as CSV (its healthy machine
@@ -30,8 +32,9 @@ import numpy as np
 from antpoint.ml.checkpoint import load_model
 
 
-def base_record(model, seconds: float, fs: float) -> np.ndarray:
-    """(samples, channels) of the model's healthy machine (1 s simulated, repeated)."""
+def base_record(model, seconds: float, fs: float, spall: str | None = None) -> np.ndarray:
+    """(samples, channels) of the model's machine (1 s simulated, repeated): healthy, or with
+    a 3 mm spall on the ``spall`` race of the left bearing."""
     from antpoint.physics.dofs import DOF_NAMES
     from antpoint.physics.simulate import add_noise, simulate
 
@@ -41,6 +44,10 @@ def base_record(model, seconds: float, fs: float) -> np.ndarray:
     if not config or not all(c in DOF_NAMES for c in channels):
         return np.random.default_rng(0).normal(size=(n, len(channels))) * 0.01
     cfg = {**config, "simulation": {**config["simulation"], "duration": 1.0, "fs": fs}}
+    if spall is not None:
+        fault = {"side": "left", "race": spall, "angle_deg": 270.0, "width_mm": 3.0,
+                 "depth_mm": 0.1}  # fmt: skip
+        cfg["faults"] = [fault]
     acc = simulate(cfg).acceleration[:, [DOF_NAMES.index(c) for c in channels]]
     acc = add_noise(acc, 20.0, np.random.default_rng(0))
     reps = int(np.ceil(n / acc.shape[0]))
@@ -86,6 +93,9 @@ def main() -> None:
     ap.add_argument(
         "--kind", default=None, help="also time predict --kind KIND (models with experts)"
     )
+    ap.add_argument(
+        "--spall", choices=("inner", "outer"), default=None, help="a spall record, not healthy"
+    )
     args = ap.parse_args()
     print(f"load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -96,7 +106,7 @@ def main() -> None:
             speed = (model.machine.get("speed_rpm_range") or [None])[0]
             extra = ["--rpm", str(speed)] if speed else []
             names = list(model.spec.channels)
-            x = base_record(model, args.seconds, fs)
+            x = base_record(model, args.seconds, fs, args.spall)
             csv = write_csv(folder / f"rec_{len(names)}.csv", x, fs, names)
             cmd = [sys.executable, "-m", "antpoint", "predict", str(csv), "--model", str(path)]
             cmd += ["--json", *extra]
@@ -106,7 +116,8 @@ def main() -> None:
             for label, command in variants:
                 times = [run(command)[0] for _ in range(args.repeat)]
                 print(
-                    f"{path.name}{label}: {args.seconds:g} s at {fs:g} Hz, {len(names)} "
+                    f"{path.name}{label}: {args.seconds:g} s at {fs:g} Hz, "
+                    f"{args.spall + ' spall' if args.spall else 'healthy'}, {len(names)} "
                     f"channel(s), CSV {csv.stat().st_size / 1e6:.1f} MB: best {min(times):.3f} s, "
                     f"median {statistics.median(times):.3f} s wall over {args.repeat} runs, "
                     "process start included",

@@ -41,9 +41,11 @@ RACES = ("inner", "outer")
 #: The convolutions: (output channels, kernel, stride), each padded to keep ``samples / stride``.
 CONV_LAYERS: tuple[tuple[int, int, int], ...] = ((32, 7, 1), (64, 7, 2), (64, 5, 2), (64, 5, 1))
 HIDDEN = 64
-#: A window whose spall probability (inner plus outer) is below this is not run through the
-#: race network: its split would move the probabilities by less than this.
-SKIP_WEIGHT = 1e-6
+#: A window whose spall probability (inner plus outer) is below this keeps the kind head's
+#: split and is not run through the race network: its split would move no probability by as
+#: much as this, nor any window's kind (that is none or wear). A healthy 10 s record then runs
+#: 69 of its 999 windows through it, not all (benches/bench_predict.py, docs/learning.md).
+SKIP_WEIGHT = 1e-3
 #: The probability floor of the recombined kind logits (log of zero is not a logit).
 _TINY = 1e-300
 
