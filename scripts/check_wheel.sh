@@ -8,6 +8,7 @@ trap 'rm -rf "$work"' EXIT
 python3 -m maturin build --release --quiet --out "$work/wheels"
 python3 -m venv "$work/venv"
 "$work/venv/bin/python" -m pip install --quiet "$work"/wheels/antpoint-*.whl
+repo=$(pwd)
 cd "$work"  # away from the source tree, so that only the installed package can be imported
 "$work/venv/bin/antpoint" --version
 "$work/venv/bin/antpoint" simulate --preset antenna --duration 0.01 --json > simulate.json
@@ -31,3 +32,10 @@ quietly python3 -m antpoint train --dataset "$work/tiny.h5" --out "$work/tiny.pt
 "$work/venv/bin/antpoint" predict --model "$work/tiny.pt" rec.h5 --rpm 300 --kind outer --json > given.json 2> /dev/null
 "$work/venv/bin/python" -c "import json; d = json.load(open('given.json')); assert d['fault']['kind_given'] == 'outer' and (d['calibration'] is None or 'outer expert' in d['calibration']['calibrated_for']), d; print('wheel: predict --kind outer without torch ok, axis error', d['axis_error_arcsec']['median'], 'arcsec, interval', d['axis_error_arcsec']['interval_90'])"
 "$work/venv/bin/python" -c "import json; d = json.load(open('predict.json')); print('wheel: predict --json without torch ok (a model with experts), axis error', d['axis_error_arcsec']['median'], 'arcsec, kind', d['fault']['kind'], '; report', __import__('os').path.getsize('report.html'), 'bytes')"
+# With --race, on the synthetic dataset whose races a race network learns (tests/ml_fixtures.py;
+# on tiny.h5 training would leave it out), so that its numpy path runs without torch too.
+quietly python3 -c "import sys, pathlib; sys.path.insert(0, '$repo/tests'); from ml_fixtures import write_kind_dataset; write_kind_dataset(pathlib.Path('$work/k600.h5'), n=600)"
+quietly python3 -m antpoint train --dataset "$work/k600.h5" --out "$work/race.pt" --epochs 2 --race --race-epochs 10
+"$work/venv/bin/antpoint" model info "$work/race.pt" --json > race_info.json
+"$work/venv/bin/antpoint" predict --model "$work/race.pt" rec.h5 --rpm 300 --json > race.json 2> /dev/null
+"$work/venv/bin/python" -c "import json; i = json.load(open('race_info.json')); d = json.load(open('race.json')); assert i['race'] is not None, i; p = d['fault']['probabilities']; assert p['inner'] + p['outer'] >= 1e-3, p; print('wheel: predict --json without torch ok (a model with a race network, run on the record), spall probability', round(p['inner'] + p['outer'], 4))"
