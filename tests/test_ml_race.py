@@ -155,6 +155,12 @@ def test_the_loaded_model_splits_as_the_trained_one_and_needs_the_windows(race_m
     assert not np.allclose(split[:, INNER], plain[:, INNER])  # the race network had its say
     with pytest.raises(ModelError, match="race network reads the signal windows"):
         predict_with_heads(loaded, inputs)
+    from antpoint.ml.kinds import fault_outputs
+
+    with pytest.raises(ModelError, match="pass raw from predict_with_heads"):
+        fault_outputs(loaded, inputs)  # the kind head alone would not say it skipped the split
+    split_faults = fault_outputs(loaded, inputs, got[1])
+    np.testing.assert_allclose(split_faults.probabilities, split)
 
 
 def test_a_race_checkpoint_predicts_without_torch(race_model, tmp_path):
