@@ -90,7 +90,7 @@ def _two_shapes(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarra
     tau = t[None, :] - start[:, None]
     ring = np.where(tau > 0, np.exp(-tau / 0.002) * np.sin(2 * np.pi * f[:, None] * tau), 0.0)
     w = ring[:, :, None] * rng.uniform(0.5, 1.5, (n, 1, 3)) + 0.05 * rng.normal(size=(n, 200, 3))
-    return race_inputs(w), y
+    return w.astype(np.float32), y
 
 
 def test_training_learns_two_waveforms_of_the_same_level():
@@ -99,7 +99,7 @@ def test_training_learns_two_waveforms_of_the_same_level():
     weights, record = fit_race_network(_two_shapes(600, rng), _two_shapes(200, rng),
                                        RaceConfig(epochs=4, seed=0))  # fmt: skip
     x, y = _two_shapes(300, rng)
-    q = softmax(RaceNetwork(weights, (1, 2, 2, 1)).logits(x))
+    q = RaceNetwork(weights, (1, 2, 2, 1)).probabilities(x)
     assert (np.argmax(q, axis=1) == y).mean() > 0.95
     assert record["best_epoch"] >= 1 and record["val_accuracy"] > 0.95
     assert record["n_fit"]["inner"] + record["n_fit"]["outer"] == 600

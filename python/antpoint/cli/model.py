@@ -97,7 +97,7 @@ def info(
             )
             or "-",
         ),
-        ("race network", _race_text(out["race"])),
+        ("race network", race_text(out["race"])),
         ("detector", _detector_text(out["detector"])),
         ("extensions", ", ".join(out["extensions"]) or "-"),
         ("written by", f"antpoint {out['antpoint_version']} (format {out['format_version']})"),
@@ -107,7 +107,8 @@ def info(
     Console().print(t)
 
 
-def _race_text(r: dict | None) -> str:
+def race_text(r: dict | None) -> str:
+    """One line of :func:`antpoint.ml.info.race_summary`'s, or "-" without a race network."""
     if not r:
         return "-"
     fit = r.get("n_fit") or {}

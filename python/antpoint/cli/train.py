@@ -26,6 +26,7 @@ from rich.progress import (
 from rich.table import Table
 
 from antpoint.cli.app import app
+from antpoint.cli.model import race_text
 from antpoint.cli.options import (
     CHECKPOINT,
     Device,
@@ -38,6 +39,7 @@ from antpoint.cli.options import (
     echo_json,
 )
 from antpoint.errors import ConfigError
+from antpoint.ml.info import race_summary
 
 EXAMPLES_TRAIN = """
 Examples:
@@ -376,7 +378,7 @@ def train_command(
         ),
         ("heads", ", ".join(model.net.head_names)),
         ("experts", _experts_text(model.extensions)),
-        ("race network", _race_text(model.extensions)),
+        ("race network", race_text(race_summary(model.extensions.get("race")))),
         ("device", t["device"]),
         ("time", f"{elapsed:.1f} s"),
         ("checkpoint", str(out)),
@@ -395,20 +397,7 @@ def _experts_text(extensions: dict) -> str:
 def _race_json(extensions: dict, verdict: dict | None) -> dict | None:
     """The race network's training in brief; where it was left out, why (its validation
     accuracy against the kind head's); None without --race."""
-    t = extensions.get("race", {}).get("training")
-    if not t:
+    summary = race_summary(extensions.get("race"))
+    if summary is None:
         return None if verdict is None else dict(verdict)
-    keys = ("best_epoch", "epochs", "val_accuracy", "val_accuracy_kind_head", "n_fit",
-            "n_validation", "seconds")  # fmt: skip
-    return {"attached": True, **{k: t[k] for k in keys}}
-
-
-def _race_text(extensions: dict) -> str:
-    t = extensions.get("race", {}).get("training")
-    if not t:
-        return "none"  # not asked for, or left out (the line above says why)
-    n = sum(t["n_fit"].values())
-    return (
-        f"{n} spall windows, best epoch {t['best_epoch']} of {t['epochs']}, validation "
-        f"accuracy {100 * t['val_accuracy']:.2f} %"
-    )
+    return {"attached": True, **summary}

@@ -60,16 +60,18 @@ def model_info(path: Path) -> dict[str, Any]:
             for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
         },
         "detector": _detector(h.get("extensions", {}).get("ood")),
-        "race": _race(h.get("extensions", {}).get("race")),
+        "race": race_summary(h.get("extensions", {}).get("race")),
     }
 
 
-def _race(section: dict[str, Any] | None) -> dict[str, Any] | None:
-    """The race network's training in brief (antpoint.ml.race), or None without one."""
+def race_summary(section: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The race network's training in brief, from a checkpoint's ``extensions.race``
+    (antpoint.ml.race), or None without one."""
     if not section:
         return None
     t = section.get("training", {})
-    keys = ("best_epoch", "epochs", "val_accuracy", "n_fit", "n_validation", "datasets")
+    keys = ("best_epoch", "epochs", "val_accuracy", "val_accuracy_kind_head", "n_fit",
+            "n_validation", "datasets", "seconds")  # fmt: skip
     return {k: t.get(k) for k in keys}
 
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from antpoint.errors import ModelError
 from antpoint.ml.gru import REGRESSION_HEAD, NumpyGRU
 from antpoint.ml.inputs import InputSpec, Normalisation, build_inputs
 
@@ -72,7 +73,6 @@ def predict_with_heads(
     raw = model.heads(inputs, batch_size)
     race = model.race
     if race is not None:
-        from antpoint.errors import ModelError
         from antpoint.ml.kinds import KIND_HEAD
 
         if windows is None or len(windows) != len(inputs):

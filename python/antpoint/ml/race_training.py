@@ -60,13 +60,14 @@ class RaceNet(nn.Module):
 
 
 def spall_windows(parts: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
-    """The race inputs and labels (0 inner, 1 outer) of the windows whose kind is a spall that
-    shows, from pooled parts (antpoint.ml.train: ``x`` windows, ``kind`` index into KINDS)."""
+    """The windows (n, samples, channels) whose kind is a spall that shows, and their races
+    (0 inner, 1 outer), from pooled parts (antpoint.ml.train: ``x`` windows, ``kind`` index
+    into KINDS)."""
     xs, ys = [], []
     for part in parts:
         for label, race in enumerate(RACES):
             chosen = part["kind"] == KINDS.index(race)
-            xs.append(race_inputs(part["x"][chosen]))
+            xs.append(part["x"][chosen])
             ys.append(np.full(int(chosen.sum()), label, dtype=np.int64))
     return np.concatenate(xs), np.concatenate(ys)
 
@@ -89,10 +90,11 @@ def fit_race_network(
     on_epoch: Callable[[RaceEpoch], None] | None = None,
     on_batch: Callable[[int, int, int, int], None] | None = None,
 ) -> tuple[dict[str, np.ndarray], dict]:
-    """Train on ``fit`` (race inputs, labels), keep the best epoch on ``val``; return the
-    weights (numpy, by torch name) and the training's record for the checkpoint."""
+    """Train on ``fit`` (windows (n, samples, channels), races), keep the best epoch on
+    ``val``; return the weights (numpy, by torch name) and the training's record for the
+    checkpoint."""
     config.check()
-    (fit_x, fit_y), (val_x, val_y) = fit, val
+    (fit_x, fit_y), (val_x, val_y) = (race_inputs(fit[0]), fit[1]), (race_inputs(val[0]), val[1])
     for name, y in (("fit", fit_y), ("validation", val_y)):
         missing = [r for i, r in enumerate(RACES) if not (y == i).any()]
         if missing:

@@ -315,22 +315,12 @@ def train(
     """
     config.check()
     groups = check_experts(data, config)
-    race_parts = check_race(data, config, race_data)
+    check_race(data, config, race_data)
     model, fit, val, cal = _fit_network(data, config, on_epoch, on_batch)
     if config.race:
         if on_stage is not None:
             on_stage("race network (inner against outer, from the raw window)")
-        sources = [*data.paths, *(p for extra in race_data for p in extra.paths)]
-        train_race(
-            model,
-            config,
-            [fit, *race_parts["fit"]],
-            [val, *race_parts["val"]],
-            sources,
-            on_epoch,
-            on_batch,
-            on_stage,
-        )
+        train_race(model, config, fit, val, race_data, on_epoch, on_batch, on_stage)
     # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
     # network never fitted.
     held_out = np.concatenate([val["x"], cal["x"]])
@@ -343,22 +333,18 @@ def train(
     return model
 
 
-def check_race(
-    data: Dataset, config: TrainConfig, race_data: Sequence[Dataset]
-) -> dict[str, list[dict[str, np.ndarray]]]:
-    """The fit and validation parts of the extra datasets for the race network, or a
-    ConfigError where it cannot learn: no kind labels, or a dataset of another machine."""
+def check_race(data: Dataset, config: TrainConfig, race_data: Sequence[Dataset]) -> None:
+    """A ConfigError where the race network cannot learn: no kind labels, or an extra dataset
+    of another machine, channels, rate or window."""
     if race_data and not config.race:
         raise ConfigError("--race-dataset: only the race network reads it; add --race")
     if not config.race:
-        return {"fit": [], "val": []}
+        return
     if not learns_kinds(data, config):
         raise ConfigError(
             f"--race: {data.path} lacks the fault_visibility_db/wear_depth_um labels the kind "
             "head learns from (built before antpoint stored them): rebuild it, or drop --race"
         )
-    parts: dict[str, list[dict[str, np.ndarray]]] = {"fit": [], "val": []}
-    fractions = (config.seed, config.validation_fraction, config.calibration_fraction)
     for extra in race_data:
         where = f"--race-dataset {extra.path}"
         for what, mine, theirs in (
@@ -371,9 +357,6 @@ def check_race(
                 raise ConfigError(f"{where}: its {what} differs from the training data's")
         if not learns_kinds(extra, config):
             raise ConfigError(f"{where}: it lacks the kind labels (built before them)")
-        for part in ("fit", "val"):
-            parts[part].append(_pooled(extra, part, *fractions, config.rule))
-    return parts
 
 
 def _sha(data: Dataset) -> object:
@@ -383,16 +366,17 @@ def _sha(data: Dataset) -> object:
 def train_race(
     model: TrainedModel,
     config: TrainConfig,
-    fits: list[dict[str, np.ndarray]],
-    vals: list[dict[str, np.ndarray]],
-    sources: list[str],
+    fit: dict[str, np.ndarray],
+    val: dict[str, np.ndarray],
+    race_data: Sequence[Dataset] = (),
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
     on_stage: Callable[[str], None] | None = None,
 ) -> bool:
-    """Train the race network on the spall windows of ``fits`` (early-stopped on ``vals``) and
-    attach it to ``model`` (antpoint.ml.race), if it reads the races of the validation part
-    better than the kind head does; return whether it was attached.
+    """Train the race network on the spall windows of the model's fit part and of the extra
+    datasets' (early-stopped on the validation parts) and attach it to ``model``
+    (antpoint.ml.race), if it reads the races of the validation part better than the kind
+    head does; return whether it was attached.
 
     Where it does not (too few spall windows: on one draw of ``paper`` it reads 93.8 %, the
     kind head 98 %), a model with it would read the races worse than without it, so it is left
@@ -406,11 +390,15 @@ def train_race(
         if on_batch is not None:
             on_batch(BatchReport(epoch, epochs, batch, batches))
 
+    fractions = (config.seed, config.validation_fraction, config.calibration_fraction)
+    fits = [fit, *(_pooled(extra, "fit", *fractions, config.rule) for extra in race_data)]
+    vals = [val, *(_pooled(extra, "val", *fractions, config.rule) for extra in race_data)]
+    val_windows, val_races = spall_windows(vals)
     race_config = RaceConfig(epochs=config.race_epochs, seed=config.seed)
     weights, record = fit_race_network(
-        spall_windows(fits), spall_windows(vals), race_config, epoch_done, batch_done
+        spall_windows(fits), (val_windows, val_races), race_config, epoch_done, batch_done
     )
-    kind_head = _kind_head_race_accuracy(model, vals)
+    kind_head = _kind_head_race_accuracy(model, val_windows, val_races)
     record["val_accuracy_kind_head"] = kind_head
     model.meta.setdefault("training", {})["race"] = {
         "attached": record["val_accuracy"] > kind_head,
@@ -432,26 +420,26 @@ def train_race(
         "hidden": HIDDEN,
         "input": "the window, each channel's mean removed, over its RMS",
         "split": "p(inner) + p(outer) of the kind head, shared as the race network reads it",
-        "training": {**record, "datasets": list(sources)},
+        "training": {
+            **record,
+            "datasets": [
+                *model.meta.get("dataset", {}).get("paths", []),
+                *(p for extra in race_data for p in extra.paths),
+            ],
+        },
     }
     model.arrays.update(RaceNetwork.arrays_of(weights))
     return True
 
 
-def _kind_head_race_accuracy(model: TrainedModel, vals: list[dict[str, np.ndarray]]) -> float:
-    """How many of the validation parts' spall windows the kind head alone puts on the right
-    race (the larger of its inner and outer probabilities)."""
-    right, total = 0, 0
-    for part in vals:
-        for label, race in enumerate(RACES):
-            windows = part["x"][part["kind"] == KINDS.index(race)]
-            if not len(windows):
-                continue
-            logits = model.heads(build_inputs(windows, model.spec))[KIND_HEAD]
-            columns = [KINDS.index(r) for r in RACES]
-            right += int((np.argmax(logits[:, columns], axis=1) == label).sum())
-            total += len(windows)
-    return right / total if total else 0.0
+def _kind_head_race_accuracy(model: TrainedModel, windows: np.ndarray, races: np.ndarray) -> float:
+    """How many of the spall ``windows`` the kind head alone puts on their race (0 inner, 1
+    outer: :data:`RACES`), by the larger of its inner and outer probabilities."""
+    if not len(windows):
+        return 0.0
+    logits = model.heads(build_inputs(windows, model.spec))[KIND_HEAD]
+    columns = [KINDS.index(r) for r in RACES]
+    return float(np.mean(np.argmax(logits[:, columns], axis=1) == races))
 
 
 def check_experts(data: Dataset, config: TrainConfig) -> dict[str, list[str]]:
