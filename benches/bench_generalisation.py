@@ -34,7 +34,8 @@ every draw's.
 Run: python benches/bench_generalisation.py [--train paper-robust,paper] [--scale 0.1]
      [--shift-scale S] [--draws 1] [--epochs 60] [--threads 1] [--build-threads 2]
      [--workdir bench_gen] [--shifts a,b] [--no-per-subset]
-     [--features ap10-v2] [--train-seed 0] [--json out.json] [--markdown out.md]
+     [--features ap10-v2] [--train-seed 0] [--average-epochs 2]
+     [--json out.json] [--markdown out.md]
 
 The full-size run (``--scale 1``) builds 68,000 + 32,000 training cases and 17 shifted datasets;
 docs/learning.md gives its figures and at which scale each was measured.
@@ -344,6 +345,12 @@ def main() -> None:
         "--features", default=None, help="train every model on this feature set (ap10-v2)"
     )
     ap.add_argument("--train-seed", type=int, default=0, help="the networks' seed (train --seed)")
+    ap.add_argument(
+        "--average-epochs",
+        type=float,
+        default=0.0,
+        help="keep the weights' moving average over this many epochs (train --average-epochs)",
+    )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -392,6 +399,8 @@ def main() -> None:
         options = dict(TRAIN_OPTIONS.get(name, {}))
         if args.features:
             options["features"] = args.features
+        if args.average_epochs:
+            options["average_epochs"] = args.average_epochs
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         tag += f"_draws-{args.draws}" if args.draws > 1 else ""
         tag += f"_seed-{args.train_seed}" if args.train_seed else ""

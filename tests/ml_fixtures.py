@@ -203,3 +203,19 @@ def write_kind_dataset(path: Path, n: int = 150, seed: int = 1) -> Path:
             g["split/train"] = np.sort(order[: round(0.7 * n)]).astype(np.int64)
             g["split/test"] = np.sort(order[round(0.7 * n) :]).astype(np.int64)
     return path
+
+
+def validation_mse(model, data, seed: int = 0) -> float:
+    """The scaled-target MSE of ``model`` on the validation part that training with ``seed``
+    carved from ``data`` (what training's ``val_loss`` reports for a regression-only model).
+    The validation part is carved from what the calibration part leaves (issue 13)."""
+    from antpoint.ml.data import carve_calibration, carve_validation
+
+    parts = [
+        (s, carve_validation(carve_calibration(s.train, seed=seed)[0], seed=seed)[1])
+        for s in data.subsets.values()
+    ]
+    x = np.concatenate([s.signals[v] for s, v in parts])
+    y = np.concatenate([s.labels[v] for s, v in parts])
+    scaled = model.norm.scale_targets(model.predict_windows(x))
+    return float(np.mean((scaled - model.norm.scale_targets(y)) ** 2))

@@ -90,6 +90,25 @@ def test_train_on_the_second_feature_set_and_predict_with_it(capsys, tmp_path, s
     assert json.loads(out)["axis_error_arcsec"]["median"] >= 0.0
 
 
+def test_train_with_the_weights_average_says_so_in_its_summary_and_the_checkpoint(
+    capsys, tmp_path, synthetic_dataset
+):
+    model_path = tmp_path / "avg.pt"
+    common = ["--dataset", synthetic_dataset, "--subset", "S1", "--epochs", 2, "--threads", 1]
+    code, out, err = run(capsys, "train", *common, "--out", model_path, "--average-epochs", 1.5)
+    assert code == 0, err
+    assert "averaged over 1.5 epochs" in out
+    code, out, err = run(capsys, "model", "info", model_path)
+    assert code == 0, err
+    assert "weights averaged over 1.5 epochs" in out
+    code, out, err = run(capsys, "model", "info", model_path, "--json")
+    assert json.loads(out)["training"]["average_epochs"] == 1.5
+    plain = tmp_path / "plain.pt"
+    code, out, err = run(capsys, "train", *common, "--out", plain, "--json")
+    assert code == 0, err
+    assert json.loads(out)["average_epochs"] == 0.0
+
+
 def test_evaluate_table_on_both_subsets(capsys, synthetic_dataset, trained_model):
     _, path, _ = trained_model
     code, out, err = run(
@@ -117,6 +136,7 @@ def test_evaluate_table_on_both_subsets(capsys, synthetic_dataset, trained_model
         ("device", "--device"),
         ("features-of-raw", "--features ap10-v2: the raw input reads no features"),
         ("features-unknown", "'ap10-v9' is not one of"),
+        ("average-negative", "--average-epochs: must be zero or positive"),
     ],
 )
 def test_train_errors_are_one_line_and_write_nothing(
@@ -149,6 +169,8 @@ def test_train_errors_are_one_line_and_write_nothing(
         args += ["--input", "raw", "--features", "ap10-v2"]
     elif case == "features-unknown":
         args += ["--features", "ap10-v9"]
+    elif case == "average-negative":
+        args += ["--average-epochs", "-1"]
     elif case == "device":
         args += ["--device", "cuda" if not torch.cuda.is_available() else "tpu"]
         match = "no CUDA device" if not torch.cuda.is_available() else "--device"

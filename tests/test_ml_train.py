@@ -10,10 +10,10 @@ pytest.importorskip("torch")
 import torch  # noqa: E402
 
 from antpoint.errors import ConfigError, DatasetError  # noqa: E402
-from antpoint.ml.data import carve_calibration, carve_validation, load_dataset  # noqa: E402
+from antpoint.ml.data import carve_validation, load_dataset  # noqa: E402
 from antpoint.ml.inputs import build_inputs  # noqa: E402
 from antpoint.ml.train import TrainConfig, resolve_device, train  # noqa: E402
-from ml_fixtures import CHANNELS  # noqa: E402
+from ml_fixtures import CHANNELS, validation_mse  # noqa: E402
 
 
 def test_loss_falls_and_the_best_weights_are_kept(trained_model):
@@ -24,16 +24,7 @@ def test_loss_falls_and_the_best_weights_are_kept(trained_model):
     assert min(loss[-3:]) < loss[0] / 10
     assert min(val) < val[0] / 10
     # The kept weights are those of the best validation epoch: recompute its loss.
-    # The validation part is carved from what the calibration part leaves (issue 13).
-    fit_val = [
-        carve_validation(carve_calibration(s.train, seed=0)[0], seed=0)[1]
-        for s in data.subsets.values()
-    ]
-    x = np.concatenate([s.signals[v] for s, v in zip(data.subsets.values(), fit_val)])
-    y = np.concatenate([s.labels[v] for s, v in zip(data.subsets.values(), fit_val)])
-    scaled = model.norm.scale_targets(model.predict_windows(x))
-    mse = float(np.mean((scaled - model.norm.scale_targets(y)) ** 2))
-    assert mse == pytest.approx(min(val), rel=1e-4)
+    assert validation_mse(model, data) == pytest.approx(min(val), rel=1e-4)
     assert model.meta["training"]["best_epoch"] == int(np.argmin(val)) + 1
 
 

@@ -43,6 +43,11 @@ def _training_text(t: dict[str, Any]) -> str:
         f"{t['epochs_run']} epochs (best {t.get('best_epoch')}, validation loss "
         f"{'-' if loss is None else f'{loss:.3g}'}), {t.get('n_fit')} fit / "
         f"{t.get('n_validation')} validation cases"
+        + (
+            f"; weights averaged over {t['average_epochs']:g} epochs"
+            if t.get("average_epochs")
+            else ""
+        )
     )
 
 

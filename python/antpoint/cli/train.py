@@ -196,6 +196,14 @@ def train_command(
             "MSE alone (mse: the kind head may overfit first without stopping the regression).",
         ),
     ] = StopOn.sum,
+    average_epochs: Annotated[
+        float,
+        typer.Option(
+            "--average-epochs",
+            help="Validate and keep a moving average of the weights over about this many "
+            "epochs, not the last step's weights (0: off; docs/learning.md).",
+        ),
+    ] = 0.0,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print the training summary as one JSON object.")
     ] = False,
@@ -257,6 +265,7 @@ def train_command(
         experts=experts,
         race=race,
         race_epochs=race_epochs,
+        average_epochs=average_epochs,
     )
     config.check()
     resolve_device(device.value)  # --device cuda without CUDA fails before the dataset is read
@@ -354,6 +363,7 @@ def train_command(
                     "n_validation",
                     "n_calibration",
                     "device",
+                    "average_epochs",
                 )
             },
             "heads": list(model.net.head_names),
@@ -372,6 +382,7 @@ def train_command(
         ("epochs run", f"{t['epochs_run']} of {t['epochs_max']}"),
         ("best epoch", str(t["best_epoch"])),
         ("best validation loss", f"{t['best_val_loss']:.3e}"),
+        ("weights kept", _weights_text(t["average_epochs"])),
         (
             "fit / validation / calibration cases",
             f"{t['n_fit']} / {t['n_validation']} / {t.get('n_calibration', 0)}",
@@ -385,6 +396,12 @@ def train_command(
     ):
         summary.add_row(k, v)
     console.print(summary)
+
+
+def _weights_text(average_epochs: float) -> str:
+    if not average_epochs:
+        return "the best epoch's"
+    return f"averaged over {average_epochs:g} epochs"
 
 
 def _experts_text(extensions: dict) -> str:

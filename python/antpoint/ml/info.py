@@ -46,6 +46,7 @@ def model_info(path: Path) -> dict[str, Any]:
                 "n_fit",
                 "n_validation",
                 "n_calibration",
+                "average_epochs",
             )
         },
         "extensions": sorted(h.get("extensions", {})),

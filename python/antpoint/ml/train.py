@@ -39,6 +39,7 @@ the CPU give the same weights and the same loss history.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import time
@@ -79,6 +80,7 @@ from antpoint.ml.predictor import REGRESSION_HEAD
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
 from antpoint.ml.race import EXTENSION as RACE_EXTENSION
 from antpoint.ml.race_training import RaceConfig, RaceEpoch, fit_race_network, spall_windows
+from antpoint.ml.weight_average import WeightAverage, check_horizon
 from antpoint.signal.features import DEFAULT_HOP, FEATURE_SET, feature_names
 
 DEVICES = ("auto", "cpu", "cuda")
@@ -131,6 +133,9 @@ class TrainConfig:
     #: the extra datasets given to :func:`train` for it.
     race: bool = False
     race_epochs: int = RaceConfig.epochs
+    #: Validate and keep an exponential moving average of the weights over about this many
+    #: epochs instead of the weights themselves (antpoint.ml.weight_average); 0: off.
+    average_epochs: float = 0.0
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -170,6 +175,7 @@ class TrainConfig:
             raise ConfigError(
                 "--experts --no-kinds: the experts are mixed by the kind head; drop --no-kinds"
             )
+        check_horizon(self.average_epochs)
         check_threads(self.threads)
         check_number("seed", self.seed)
         if self.device not in DEVICES:
@@ -599,6 +605,9 @@ def _fit_network(
     shuffler = torch.Generator().manual_seed(config.seed)
     n_fit = tensors["fit_x"].shape[0]
     batches = -(-n_fit // config.batch_size)
+    average = WeightAverage(net, config.average_epochs * batches) if config.average_epochs else None
+    # The weights validated, and kept where they are the best: the average's, where there is one.
+    validated = average.swapped_in if average is not None else contextlib.nullcontext
 
     history: dict[str, list[float]] = {"loss": [], "val_loss": [], "seconds": []}
     best_val, best_epoch, best_state, stale = float("inf"), 0, None, 0
@@ -618,25 +627,28 @@ def _fit_network(
             )
             loss.backward()
             optimiser.step()
+            if average is not None:
+                average.update()
             total += loss.item() * idx.numel()
             if on_batch is not None:
                 on_batch(BatchReport(epoch, config.epochs, b, batches))
         net.eval()
-        with torch.no_grad():
+        with validated(), torch.no_grad():
             val_total, terms = loss_fn(
                 net.forward_heads(tensors["val_x"]),
                 tensors["val_y"],
                 tensors["val_k"],
                 tensors["val_w"],
             )
-        val_loss = float(val_total) if config.stop_on == "sum" else terms["mse"]
+            val_loss = float(val_total) if config.stop_on == "sum" else terms["mse"]
+            is_best = val_loss < best_val
+            if is_best:
+                best_state = copy.deepcopy(net.state_dict())
         if scheduler is not None:
             scheduler.step(val_loss)
         seconds = time.perf_counter() - start
-        is_best = val_loss < best_val
         if is_best:
             best_val, best_epoch, stale = val_loss, epoch, 0
-            best_state = copy.deepcopy(net.state_dict())
         else:
             stale += 1
         history["loss"].append(total / n_fit)
@@ -670,6 +682,7 @@ def _fit_network(
             "log_rms": spec.log_rms,
             "stop_on": config.stop_on,
             "experts": config.experts,
+            "average_epochs": config.average_epochs,
             "optimizer": "adam",
             "loss": "mse" if heads is None else "mse + kind_weight ce + width_weight mse",
             "kind_weight": config.kind_weight if heads is not None else None,
