@@ -48,9 +48,10 @@ NOT_RUN = {
         "a third full robust draw: benches/bench_generalisation.py --draws 3 builds one"
     ),
     "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20 "
-    "--features ap10-v2 --out robust3.pt --threads 1 --log-rms --stop-on mse --experts": (
+    "--features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms --stop-on mse "
+    "--experts": (
         "fourteen minutes on the three full robust draws above; tests/test_ml_cli.py trains with "
-        "--features ap10-v2 on the command line"
+        "--features ap10-v2 and with --average-epochs on the command line"
     ),
     "antpoint predict --model robust.pt run.h5 --rpm 300 --kind outer --json": (
         "needs the robust model above; tests/test_ml_experts.py predicts --kind with experts on "

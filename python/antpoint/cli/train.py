@@ -58,8 +58,10 @@ Examples:
   (the race network on more draws: which race a spall is on, docs/learning.md)
 
   antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20
-      --features ap10-v2 --out robust3.pt --threads 1 --log-rms --stop-on mse --experts
-  (three draws of paper-robust with the frame mean among the features: about 14 min here)
+      --features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms
+      --stop-on mse --experts
+  (three draws of paper-robust with the frame mean among the features and the weights'
+  moving average: 14-24 min, docs/learning.md)
 """
 
 
