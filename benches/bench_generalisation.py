@@ -285,8 +285,18 @@ def _train_or_load(data: Dataset, path: Path, config) -> tuple:
     if path.exists():
         model = load_model(path)
         return model, float(sum(model.history.get("seconds", [])))
+
+    def epoch_line(r) -> None:
+        # A line per epoch: the full-size run trains for a quarter of an hour or more.
+        print(f"  training: epoch {r.epoch}/{r.epochs}  val_loss {r.val_loss:.3e}  "
+              f"{r.seconds:.1f} s{'  best' if r.best else ''}", flush=True)  # fmt: skip
+
+    def stage_line(what: str) -> None:
+        print(f"  training: {what}", flush=True)
+
+    print(f"  training {path.name}", flush=True)
     t0 = time.perf_counter()
-    save_model(train(data, config), path)
+    save_model(train(data, config, on_epoch=epoch_line, on_stage=stage_line), path)
     return load_model(path), time.perf_counter() - t0
 
 
