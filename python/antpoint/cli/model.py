@@ -42,13 +42,15 @@ def _training_text(t: dict[str, Any]) -> str:
     return (
         f"{t['epochs_run']} epochs (best {t.get('best_epoch')}, validation loss "
         f"{'-' if loss is None else f'{loss:.3g}'}), {t.get('n_fit')} fit / "
-        f"{t.get('n_validation')} validation cases"
-        + (
-            f"; weights averaged over {t['average_epochs']:g} epochs"
-            if t.get("average_epochs")
-            else ""
-        )
+        f"{t.get('n_validation')} validation cases; weights {weights_text(t.get('average_epochs'))}"
     )
+
+
+def weights_text(average_epochs: float | None) -> str:
+    """Which weights training kept (``train --average-epochs``), for model info and train."""
+    if not average_epochs:
+        return "of the best epoch"
+    return f"averaged over {average_epochs:g} epochs"
 
 
 @model_app.command("info", epilog=EXAMPLES_INFO)

@@ -26,7 +26,7 @@ from rich.progress import (
 from rich.table import Table
 
 from antpoint.cli.app import app
-from antpoint.cli.model import race_text
+from antpoint.cli.model import race_text, weights_text
 from antpoint.cli.options import (
     CHECKPOINT,
     Device,
@@ -384,7 +384,7 @@ def train_command(
         ("epochs run", f"{t['epochs_run']} of {t['epochs_max']}"),
         ("best epoch", str(t["best_epoch"])),
         ("best validation loss", f"{t['best_val_loss']:.3e}"),
-        ("weights kept", _weights_text(t["average_epochs"])),
+        ("weights", weights_text(t["average_epochs"])),
         (
             "fit / validation / calibration cases",
             f"{t['n_fit']} / {t['n_validation']} / {t.get('n_calibration', 0)}",
@@ -398,12 +398,6 @@ def train_command(
     ):
         summary.add_row(k, v)
     console.print(summary)
-
-
-def _weights_text(average_epochs: float) -> str:
-    if not average_epochs:
-        return "the best epoch's"
-    return f"averaged over {average_epochs:g} epochs"
 
 
 def _experts_text(extensions: dict) -> str:

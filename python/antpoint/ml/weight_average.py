@@ -35,7 +35,7 @@ class WeightAverage:
     def __init__(self, net: torch.nn.Module, steps: float):
         if not steps >= 1:
             raise ConfigError(f"weight average: a horizon of at least one step, got {steps}")
-        self._params = [p for p in net.parameters()]
+        self._params = list(net.parameters())
         self._average = [p.detach().clone() for p in self._params]
         self._decay = 1.0 - 1.0 / steps
         self._n = 0
