@@ -31,7 +31,7 @@ import numpy as np
 from antpoint.ml.data import Subset, load_dataset
 from antpoint.ml.evaluate import r2
 from antpoint.ml.inputs import build_inputs
-from antpoint.ml.kinds import KIND_HEAD, KINDS, kind_labels, softmax
+from antpoint.ml.kinds import KIND_HEAD, KINDS, has_kind_labels, kind_labels, softmax
 from antpoint.ml.predictor import REGRESSION_HEAD, predict_with_heads
 
 #: The name of a case whose kind its label leaves open (between the kind rule's bounds).
@@ -132,6 +132,15 @@ def main() -> None:
             raise SystemExit(f"{path}: the model has no kind head; nothing to split by")
         data = load_dataset(args.dataset, channels=model.spec.channels)
         names = args.subset or [n for n in data.subsets if n != "S0"]
+        unknown = [n for n in names if n not in data.subsets]
+        if unknown:
+            raise SystemExit(f"{args.dataset}: no subset {', '.join(unknown)}")
+        unlabelled = [n for n in names if not has_kind_labels(data.subsets[n].all_labels)]
+        if unlabelled:
+            raise SystemExit(
+                f"{args.dataset}: {', '.join(unlabelled)} lacks the labels the kind rule reads "
+                "(built before antpoint stored them): rebuild it"
+            )
         results[path] = {}
         for n in names:
             results[path][n] = subset_study(model, data.subsets[n], not args.test_split)
