@@ -57,7 +57,7 @@ import numpy as np
 
 from antpoint.dataset import build_dataset, load_spec, scaled, with_seed
 from antpoint.dataset.spec import DatasetSpec, spec_to_toml
-from antpoint.ml.data import Dataset, load_dataset, load_datasets, subset_names
+from antpoint.ml.data import Dataset, Subset, load_dataset, load_datasets, subset_names
 from antpoint.ml.evaluate import FLAT_LABELS_ARCSEC, _flat, fit_baseline, r2, rmse
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.kinds import KIND_HEAD, has_kind_labels, kind_labels, softmax
@@ -250,13 +250,19 @@ def _scores(y: np.ndarray, gru: np.ndarray, base: np.ndarray) -> dict:
     }
 
 
+def scored_cases(sub: Subset, everything: bool) -> np.ndarray:
+    """The cases a subset is scored on: every ok case (a shifted dataset, which no model
+    trained on) or the test split, in case order."""
+    return np.sort(np.concatenate([sub.train, sub.test])) if everything else sub.test
+
+
 def score(model, baseline, data: Dataset, everything: bool) -> dict:
     """R^2 and RMSE per subset (every ok case, or the test split), and the kind accuracy."""
     out: dict = {"subsets": {}}
     true_k, pred_k = [], []
     heads = getattr(model, "fault_heads", None)
     for name, sub in data.subsets.items():
-        idx = np.sort(np.concatenate([sub.train, sub.test])) if everything else sub.test
+        idx = scored_cases(sub, everything)
         x = sub.signals[idx]
         y = sub.labels[idx, 0]
         inputs = build_inputs(x, model.spec)

@@ -33,6 +33,7 @@ from antpoint.ml.evaluate import r2
 from antpoint.ml.inputs import build_inputs
 from antpoint.ml.kinds import KIND_HEAD, KINDS, has_kind_labels, kind_labels, softmax
 from antpoint.ml.predictor import REGRESSION_HEAD, predict_with_heads
+from bench_generalisation import scored_cases
 
 #: The name of a case whose kind its label leaves open (between the kind rule's bounds).
 UNCLEAR = "unclear"
@@ -72,7 +73,7 @@ def loss_by_kind(
 def subset_study(model, sub: Subset, everything: bool = True) -> dict:
     """The R^2 of the mixture, the pooled network and the subset's expert on one subset, and
     the mixture's lost R^2 by kind shown and read (:func:`loss_by_kind`)."""
-    idx = np.sort(np.concatenate([sub.train, sub.test])) if everything else sub.test
+    idx = scored_cases(sub, everything)
     x = sub.signals[idx]
     y = sub.labels[idx, 0]
     inputs = build_inputs(x, model.spec)
@@ -81,7 +82,7 @@ def subset_study(model, sub: Subset, everything: bool = True) -> dict:
     experts = model.experts
     own = None
     if experts is not None and sub.fault_kind in experts.experts:
-        own = r2(y, predict_with_heads(model, inputs, windows=x, kind=sub.fault_kind)[0][:, 0])
+        own = r2(y, experts.given(sub.fault_kind, inputs)[:, 0])
     shown = kind_labels(sub.fault_kind, sub.all_labels, model.fault_heads.rule)[idx]
     read = np.argmax(softmax(raw[KIND_HEAD]), axis=1)
     return {
