@@ -107,3 +107,57 @@ def test_ctrl_c_stops_a_long_simulation_within_a_second(tmp_path):
     assert err.strip() == "interrupted"
     assert seconds < 1.0
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "when",
+    [
+        "beside the main network",  # the workers have just started: importing torch
+        " epoch ",  # an expert has trained an epoch in its worker
+    ],
+    ids=["while-the-workers-start", "while-they-train"],
+)
+def test_ctrl_c_stops_a_training_and_its_workers_with_no_traceback(tmp_path, kind_dataset, when):
+    """Ctrl-C at a terminal reaches the whole process group: the workers that train the
+    experts (train --workers) must leave the parent to answer it, and end with it."""
+    args = ["train", "--dataset", str(kind_dataset), "--out", "m.pt", "--experts", "--workers",
+            "2", "--threads", "1", "--epochs", "100000", "--patience", "100000"]  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "antpoint", *args],
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "COLUMNS": "200"},
+        start_new_session=True,  # a group of its own, as a terminal's foreground job is
+    )
+    assert proc.stderr is not None
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if line.startswith("expert for") and when in line:
+            break
+    assert proc.poll() is None, "".join(lines)
+    sent = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, rest = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("still running 10 s after Ctrl-C")
+    err = "".join(lines) + rest
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "interrupted"
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert time.monotonic() - sent < 5.0
+    assert list(tmp_path.iterdir()) == []
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:  # the workers end with the parent
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("a worker outlived the interrupted training")

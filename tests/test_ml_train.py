@@ -106,3 +106,31 @@ def test_the_papers_constant_learning_rate_stays_constant(synthetic_dataset):
     data = load_dataset(synthetic_dataset, "S2")
     constant = train(data, TrainConfig(epochs=6, patience=6, lr_factor=1.0, lr_patience=1))
     assert constant.history["learning_rate"] == [1e-3] * len(constant.history["loss"])
+
+
+def test_the_weights_do_not_depend_on_how_the_updates_loop_over_the_tensors(
+    synthetic_dataset, monkeypatch
+):
+    """Adam's update and the moving average run as one call over every tensor (foreach), for
+    speed; a loop over the tensors, one at a time, must give the very same weights."""
+    import antpoint.ml.weight_average as weight_average
+
+    data = load_dataset(synthetic_dataset, "S2")
+    config = TrainConfig(epochs=3, seed=2, threads=1, average_epochs=1.0)
+    at_once = train(data, config)
+
+    real_adam = torch.optim.Adam
+
+    def adam_one_by_one(params, **options):
+        return real_adam(params, **{**options, "foreach": False})
+
+    def lerp_one_by_one(averages, params, weight):
+        for a, p in zip(averages, params, strict=True):
+            a.lerp_(p, weight)
+
+    monkeypatch.setattr(torch.optim, "Adam", adam_one_by_one)
+    monkeypatch.setattr(weight_average.torch, "_foreach_lerp_", lerp_one_by_one)
+    one_by_one = train(data, config)
+    assert at_once.history["loss"] == one_by_one.history["loss"]
+    for name, weight in at_once.net.state_dict().items():
+        assert torch.equal(weight, one_by_one.net.state_dict()[name]), name

@@ -9,6 +9,7 @@ the command runs.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Annotated
@@ -19,6 +20,7 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
+    TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
@@ -61,7 +63,12 @@ Examples:
       --features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms
       --stop-on mse --experts
   (three draws of paper-robust with the frame mean among the features and the weights'
-  moving average: 14-24 min, docs/learning.md)
+  moving average: 10.6 min on 2 cores, docs/learning.md)
+
+  antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts
+      --workers 1
+  (every network in turn in this one process; by default the experts train in a second
+  process beside the main network where there are the cores: the same model)
 """
 
 
@@ -109,6 +116,16 @@ def train_command(
             "--threads",
             help="CPU threads for torch (default: torch's choice; on a busy machine 1 is "
             "fastest for this small network).",
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            help="Processes that train at once: with --experts the experts train in workers "
+            "beside the main network, to the same weights (default: one per network, as "
+            "many as the cores allow with --threads each; 1 without --experts).",
+            show_default=False,
         ),
     ] = None,
     channel: Annotated[
@@ -231,22 +248,26 @@ def train_command(
         if not 0.0 <= weight <= 1e3:
             raise ConfigError(f"{name} {weight:g}: expected a weight from 0 to 1000")
     check_threads(threads)
+    check_threads(workers, "--workers")
     if channel and len(set(channel)) != len(channel):
         twice = next(c for c in channel if channel.count(c) > 1)
         raise ConfigError(f"--channel {twice}: given twice; name each channel once")
 
     from antpoint.ml.checkpoint import save_model
-    from antpoint.ml.data import TRAINING_COPIES, load_datasets
+    from antpoint.ml.data import TRAINING_COPIES, WORKER_BYTES, WORKER_COPIES, load_datasets
+    from antpoint.ml.experts import EXPERT_KINDS
     from antpoint.ml.train import (
         BatchReport,
         EpochReport,
         TrainConfig,
+        auto_workers,
         check_experts,
         check_race,
         learns_kinds,
         resolve_device,
         subsets_argument,
         train,
+        worker_count,
     )
 
     config = TrainConfig(
@@ -268,17 +289,28 @@ def train_command(
         race=race,
         race_epochs=race_epochs,
         average_epochs=average_epochs,
+        workers=workers if workers is not None else 1,
     )
     config.check()
     resolve_device(device.value)  # --device cuda without CUDA fails before the dataset is read
     # Progress goes to stderr; stdout carries only the result (the table, or the JSON).
     console = Console()
     progress = Console(stderr=True)
+    # The workers at most (the experts are not known before the dataset is), for the memory.
+    planned = workers if workers is not None else auto_workers(threads, len(EXPERT_KINDS))
+    beside = planned - 1 if experts else 0
     data = load_datasets(
-        dataset, subsets_argument(subset), channels=channel or None, copies=TRAINING_COPIES
+        dataset,
+        subsets_argument(subset),
+        channels=channel or None,
+        copies=TRAINING_COPIES + (WORKER_COPIES if beside else 0.0),
+        extra_bytes=beside * WORKER_BYTES,
     )
     source = " + ".join(data.paths)
-    check_experts(data, config)  # before any progress line: a refusal is one line
+    groups = check_experts(data, config)  # before any progress line: a refusal is one line
+    if workers is None:
+        config = dataclasses.replace(config, workers=auto_workers(threads, len(groups)))
+    processes = 1 + worker_count(config, groups)
     race_data = [
         load_datasets([f], subsets_argument(subset), channels=data.channels, copies=TRAINING_COPIES)
         for f in race_files
@@ -299,10 +331,11 @@ def train_command(
             "stored what a record shows): the model learns the axis error only",
             highlight=False,
         )
-    # The ETA is to the last epoch the run may take: an upper bound when early stopping ends
-    # it sooner ("at most").
+    # One bar per process (lane 0 this one, 1... the workers), for the network it trains now.
+    # The ETA is to the last epoch that network may take: an upper bound when early stopping
+    # ends it sooner ("at most").
     bar = Progress(
-        TextColumn("[bold]epoch {task.fields[epoch]}"),
+        TextColumn("[bold]{task.fields[network]}epoch {task.fields[epoch]}"),
         BarColumn(bar_width=24),
         MofNCompleteColumn(),
         TextColumn("steps"),
@@ -312,28 +345,39 @@ def train_command(
         console=progress,
         transient=True,
     )
-    task = bar.add_task("train", total=None, epoch="1")
+    lanes: dict[int, tuple[TaskID, str]] = {}  # lane -> its task, the network it shows
+
+    def label(network: str) -> str:
+        return f"{network}: " if network else ""
 
     def show(r: EpochReport) -> None:
         mark = " [green]*best[/]" if r.best else ""
         bar.console.print(
-            f"epoch {r.epoch:>3}/{r.epochs}  loss {r.loss:.3e}  val_loss {r.val_loss:.3e}  "
-            f"{r.seconds:6.2f} s{mark}",
+            f"{label(r.network)}epoch {r.epoch:>3}/{r.epochs}  loss {r.loss:.3e}  "
+            f"val_loss {r.val_loss:.3e}  {r.seconds:6.2f} s{mark}",
             highlight=False,
         )
 
     def step(b: BatchReport) -> None:
-        # One task over every optimiser step of every epoch the run may take.
+        # One task per lane over every optimiser step of every epoch its network may take;
+        # the lane's next network starts it again.
         if not bar.live.is_started:
-            bar.reset(task, total=b.epochs * b.batches, completed=0)
             bar.start()
+        if b.lane not in lanes:
+            total = b.epochs * b.batches
+            lanes[b.lane] = (bar.add_task("train", total=total, network="", epoch=""), b.network)
+        task, network = lanes[b.lane]
+        if network != b.network:
+            bar.reset(task, total=b.epochs * b.batches, completed=0)
+            lanes[b.lane] = (task, b.network)
         bar.update(
-            task, completed=(b.epoch - 1) * b.batches + b.batch, epoch=f"{b.epoch}/{b.epochs}"
+            task,
+            completed=(b.epoch - 1) * b.batches + b.batch,
+            epoch=f"{b.epoch}/{b.epochs}",
+            network=label(b.network),
         )
 
     def stage(line: str) -> None:
-        # Another network: its epochs count from 1 again.
-        bar.stop()
         bar.console.print(line, highlight=False)
 
     start = time.perf_counter()
@@ -368,6 +412,7 @@ def train_command(
                     "average_epochs",
                 )
             },
+            "processes": processes,
             "heads": list(model.net.head_names),
             "experts": {
                 kind: info["subsets"]
@@ -393,6 +438,10 @@ def train_command(
         ("experts", _experts_text(model.extensions)),
         ("race network", race_text(race_summary(model.extensions.get("race")))),
         ("device", t["device"]),
+        (
+            "processes",
+            f"{processes} (the experts beside the main network)" if processes > 1 else "1",
+        ),
         ("time", f"{elapsed:.1f} s"),
         ("checkpoint", str(out)),
     ):

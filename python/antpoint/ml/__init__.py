@@ -6,6 +6,7 @@ One file per job:
 * :mod:`~antpoint.ml.inputs`     signals -> network input sequences; standardisation statistics
 * :mod:`~antpoint.ml.model`      the GRU regressor and :class:`~antpoint.ml.model.TrainedModel`
 * :mod:`~antpoint.ml.train`      Adam/MSE training with early stopping, seeded
+* :mod:`~antpoint.ml.parallel`   networks trained in worker processes beside the main one
 * :mod:`~antpoint.ml.checkpoint` save and load a trained model (no dataset needed to load)
 * :mod:`~antpoint.ml.evaluate`   RMSE and R^2 on the held-out split, beside a non-deep baseline
 * :mod:`~antpoint.ml.predict`    axis and pointing error of a vibration record

@@ -18,7 +18,7 @@ import numpy as np
 
 from antpoint.errors import ConfigError, DatasetError
 from antpoint.h5check import dataset, number_attr
-from antpoint.limits import check_memory
+from antpoint.limits import check_memory, format_bytes
 
 DATASET_FORMAT = "antpoint-dataset"
 DATASET_FORMAT_VERSIONS = (1,)
@@ -34,6 +34,14 @@ VALIDATION_FRACTION = 0.15
 #: model on the ``paper`` dataset instead of a quarter of it (57.6 MB more): 0.85 -> 1.08 GB,
 #: 4.1 times (the test windows, their inputs, the baseline's flat features).
 TRAINING_COPIES = 5.0
+#: With the experts in worker processes beside the main network (train --workers), the workers
+#: hold their subsets' signals again, with their parts, and each its own torch and libraries:
+#: measured as the growth of the peak RSS summed over the processes, one worker beside the
+#: parent, on one and on three draws of ``paper-robust`` (163 and 490 MB of signals): 0.82 and
+#: 1.26 GB, so 0.6 GB a worker and 1.4 times the signals, shared by the workers however many
+#: they are (each holds only its experts' subsets).
+WORKER_COPIES = 1.4
+WORKER_BYTES = 0.6e9
 EVALUATE_COPIES = 5.0
 #: The share of each subset's training split kept apart for the calibrated intervals and the
 #: out-of-distribution thresholds (antpoint.ml.calibration): never fitted, never early-stopped on.
@@ -255,13 +263,15 @@ def load_datasets(
     channels: Sequence[str] | None = None,
     targets: Sequence[str] = DEFAULT_TARGETS,
     copies: float = 1.0,
+    extra_bytes: float = 0.0,
 ) -> Dataset:
     """Load the same subsets from several files built from one spec with different seeds, and
     pool them: more cases of the same machine and conditions.
 
     Before anything is read, the signals' size (:func:`signals_size`) times ``copies``, how
-    many times the caller will hold them at its peak (training: :data:`TRAINING_COPIES`), is
-    checked against the memory free now; a ConfigError says what it would need.
+    many times the caller will hold them at its peak (training: :data:`TRAINING_COPIES`), and
+    ``extra_bytes`` it will need whatever their size (worker processes: :data:`WORKER_BYTES`),
+    are checked against the memory free now; a ConfigError says what it would need.
 
     Each file keeps its own split: a case of a file's test part is never trained on. The
     pooled subset holds the first file's cases, then the second's, and so on, with each file's
@@ -278,8 +288,10 @@ def load_datasets(
         raise DatasetError("give at least one dataset file")
     cases, size = signals_size(paths, subsets, channels)
     held = "" if copies == 1 else f" held {copies:g} times over"
+    more = f" and {format_bytes(extra_bytes)} for the worker processes" if extra_bytes else ""
     check_memory(
-        copies * size, f"{' + '.join(map(str, paths))}: the signals of {cases:,} cases{held}"
+        copies * size + extra_bytes,
+        f"{' + '.join(map(str, paths))}: the signals of {cases:,} cases{held}{more}",
     )
     first = load_dataset(paths[0], subsets, channels=channels, targets=targets)
     parts = [first]

@@ -104,7 +104,7 @@ def fit_race_network(
             )
     torch.manual_seed(config.seed)
     net = RaceNet(fit_x.shape[1])
-    optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+    optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate, foreach=True)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, config.epochs)
     loss_fn = nn.CrossEntropyLoss()
     shuffler = torch.Generator().manual_seed(config.seed)

@@ -24,7 +24,9 @@ the validation part; each term is kept in the history.
 
 With ``experts`` (``antpoint train --experts``), the pooled network is followed by one
 regression network per fault kind, each trained the same way on that kind's subsets alone, and
-the calibrated intervals are fitted again on their mixture (:mod:`antpoint.ml.experts`).
+the calibrated intervals are fitted again on their mixture (:mod:`antpoint.ml.experts`). With
+``workers`` above 1 the experts train in worker processes while the pooled network trains
+(:mod:`antpoint.ml.parallel`), to the same weights.
 
 With ``race`` (``antpoint train --race``), the race network (:mod:`antpoint.ml.race`) follows
 the pooled network: a CNN on the raw window that shares the kind head's spall probability
@@ -42,6 +44,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -76,6 +79,7 @@ from antpoint.ml.kinds import (
     shows_its_kind,
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
+from antpoint.ml.parallel import Lanes, Task, balanced
 from antpoint.ml.predictor import REGRESSION_HEAD
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
 from antpoint.ml.race import EXTENSION as RACE_EXTENSION
@@ -136,6 +140,9 @@ class TrainConfig:
     #: Validate and keep an exponential moving average of the weights over about this many
     #: epochs instead of the weights themselves (antpoint.ml.weight_average); 0: off.
     average_epochs: float = 0.0
+    #: Processes that train networks at once: with ``experts``, up to one per expert trains
+    #: in a worker beside the main network (antpoint.ml.parallel); the weights are the same.
+    workers: int = 1
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -177,6 +184,12 @@ class TrainConfig:
             )
         check_horizon(self.average_epochs)
         check_threads(self.threads)
+        check_threads(self.workers, "--workers")
+        if self.workers > 1 and not self.experts:
+            raise ConfigError(
+                f"--workers {self.workers}: only the experts train beside the main network; "
+                "add --experts, or drop --workers"
+            )
         check_number("seed", self.seed)
         if self.device not in DEVICES:
             raise ConfigError(f"--device {self.device!r}: expected one of {', '.join(DEVICES)}")
@@ -196,6 +209,8 @@ class EpochReport:
     val_loss: float  # validation MSE after the epoch
     seconds: float
     best: bool  # a new best validation loss: these weights are kept
+    network: str = ""  # which network: "" for the main one, "expert for wear", ...
+    lane: int = 0  # the process training it: 0 this one, 1... a worker (antpoint.ml.parallel)
 
 
 @dataclass(frozen=True)
@@ -206,6 +221,8 @@ class BatchReport:
     epochs: int
     batch: int  # batches done in this epoch
     batches: int  # batches per epoch
+    network: str = ""  # as in EpochReport
+    lane: int = 0
 
 
 def resolve_device(name: str) -> torch.device:
@@ -310,11 +327,15 @@ def train(
         Epochs, patience, seed, device, input kind ("features" or "raw"), the kind heads,
         the per-kind experts.
     on_epoch : callable, optional
-        Called with an :class:`EpochReport` after each epoch.
+        Called with an :class:`EpochReport` after each epoch of each network.
     on_batch : callable, optional
-        Called with a :class:`BatchReport` after each optimiser step.
+        Called with a :class:`BatchReport` after each optimiser step (a few times a second
+        for a network in a worker process). With ``config.workers`` above 1 both are also
+        called from a thread that relays the workers' reports, each report naming its
+        network and lane.
     on_stage : callable, optional
-        Called with a line when training moves on to another network (an expert).
+        Called with a line when training moves on to another network (an expert), or one in
+        a worker finishes.
     race_data : datasets, optional
         With ``config.race``: more datasets of the same machine, channels and window, whose
         spall windows train the race network alone (their fit and validation parts).
@@ -322,21 +343,50 @@ def train(
     config.check()
     groups = check_experts(data, config)
     check_race(data, config, race_data)
-    model, fit, val, cal = _fit_network(data, config, on_epoch, on_batch)
-    if config.race:
-        if on_stage is not None:
-            on_stage("race network (inner against outer, from the raw window)")
-        train_race(model, config, fit, val, race_data, on_epoch, on_batch, on_stage)
-    # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
-    # network never fitted.
-    held_out = np.concatenate([val["x"], cal["x"]])
-    after_training(model, fit["x"], held_out, cal["x"], cal["y"], config.seed)
-    if groups:
-        train_experts(model, data, config, groups, on_epoch, on_batch, on_stage)
-        # The intervals again, now from the mixture: the experts carve the same calibration
-        # part of each subset (same seed), so none of them fitted these cases either.
-        fit_intervals(model, cal["x"], cal["y"])
+    config = with_worker_threads(config, groups)
+    lanes = expert_lanes(data, config, groups)
+    with Lanes(fit_expert, lanes, on_epoch, on_batch, on_stage, describe=_expert_done) as beside:
+        if beside.names and on_stage is not None:
+            on_stage(
+                f"{', '.join(beside.names)}: training in {len(lanes)} worker "
+                f"process{'es' * (len(lanes) > 1)} beside the main network"
+            )
+        model, fit, val, cal = _fit_network(data, config, on_epoch, _checking(beside, on_batch))
+        if config.race:
+            if on_stage is not None:
+                on_stage("race network (inner against outer, from the raw window)")
+            train_race(model, config, fit, val, race_data, on_epoch, on_batch, on_stage)
+        # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
+        # network never fitted.
+        held_out = np.concatenate([val["x"], cal["x"]])
+        after_training(model, fit["x"], held_out, cal["x"], cal["y"], config.seed)
+        if groups:
+            if beside.names and not beside.finished and on_stage is not None:
+                on_stage("main network done; waiting for the experts")
+            fitted = beside.results() if beside.names else None
+            train_experts(model, data, config, groups, on_epoch, on_batch, on_stage, fitted)
+            # The intervals again, now from the mixture: the experts carve the same
+            # calibration part of each subset (same seed), so none of them fitted these
+            # cases either.
+            fit_intervals(model, cal["x"], cal["y"])
     return model
+
+
+def _checking(beside: Lanes, on_batch: Callable | None) -> Callable | None:
+    """``on_batch``, first raising the failure of a worker if one failed."""
+    if not beside.names:
+        return on_batch
+
+    def checked(report: BatchReport) -> None:
+        beside.check()
+        if on_batch is not None:
+            on_batch(report)
+
+    return checked
+
+
+#: The name the race network's progress reports carry.
+RACE_NETWORK = "race network"
 
 
 def check_race(data: Dataset, config: TrainConfig, race_data: Sequence[Dataset]) -> None:
@@ -390,11 +440,15 @@ def train_race(
 
     def epoch_done(r: RaceEpoch) -> None:
         if on_epoch is not None:
-            on_epoch(EpochReport(r.epoch, r.epochs, r.loss, r.val_loss, r.seconds, r.is_best))
+            on_epoch(
+                EpochReport(
+                    r.epoch, r.epochs, r.loss, r.val_loss, r.seconds, r.is_best, RACE_NETWORK
+                )
+            )
 
     def batch_done(epoch: int, epochs: int, batch: int, batches: int) -> None:
         if on_batch is not None:
-            on_batch(BatchReport(epoch, epochs, batch, batches))
+            on_batch(BatchReport(epoch, epochs, batch, batches, RACE_NETWORK))
 
     fractions = (config.seed, config.validation_fraction, config.calibration_fraction)
     fits = [fit, *(_pooled(extra, "fit", *fractions, config.rule) for extra in race_data)]
@@ -484,6 +538,57 @@ def expert_subsets(data: Dataset, rule: KindRule | None) -> dict[str, list[str]]
     return groups
 
 
+def expert_name(kind: str) -> str:
+    """The name an expert's progress reports carry."""
+    return f"expert for {kind}"
+
+
+def fit_expert(
+    part: Dataset,
+    config: TrainConfig,
+    kind: str,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
+) -> tuple[dict, dict]:
+    """One expert, trained on ``part`` (its kind's subsets alone, the same settings, no heads
+    of its own), and its own interval: its entry in the checkpoint's experts section and its
+    arrays. It needs nothing of the main network, so a worker process can run it
+    (antpoint.ml.parallel)."""
+    expert_config = dataclasses.replace(config, kinds=False, experts=False)
+    expert, _, _, cal = _fit_network(part, expert_config, on_epoch, on_batch)
+    stored = expert.predictor()  # the weights and statistics as a checkpoint holds them
+    arch = expert.net.arch()
+    t = expert.meta["training"]
+    entry: dict = {
+        "subsets": list(part.subsets),
+        "hidden": arch["hidden"],
+        "layers": arch["layers"],
+        "training": {k: t[k] for k in ("epochs_run", "best_epoch", "best_val_loss", "n_fit")},
+        "seconds": float(sum(expert.history["seconds"])),
+    }
+    arrays = dict(Experts.arrays_of(kind, stored.weights, stored.norm))
+    # Its own interval, for predict --kind: the expert alone on its subsets' calibration part,
+    # which it did not fit (null where the part is too small for one).
+    own = calibrate(stored, cal["x"], cal["y"])
+    entry["calibration"] = None
+    if own is not None:
+        header, own_arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
+        entry["calibration"] = header
+        arrays.update(own_arrays)
+    return entry, arrays
+
+
+def _expert_part(data: Dataset, names: Sequence[str]) -> Dataset:
+    return dataclasses.replace(data, subsets={n: data.subsets[n] for n in names})
+
+
+def _named(callback: Callable | None, name: str) -> Callable | None:
+    """``callback`` with each report stamped with the network's name."""
+    if callback is None:
+        return None
+    return lambda report: callback(dataclasses.replace(report, network=name))
+
+
 def train_experts(
     model: TrainedModel,
     data: Dataset,
@@ -492,36 +597,75 @@ def train_experts(
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
     on_stage: Callable[[str], None] | None = None,
+    fitted: dict[str, tuple[dict, dict]] | None = None,
 ) -> None:
-    """Train one regression network per fault kind on its subsets alone (the same settings,
-    no heads of its own) and attach them to ``model`` as its experts (antpoint.ml.experts)."""
-    expert_config = dataclasses.replace(config, kinds=False, experts=False)
+    """Train one regression network per fault kind on its subsets alone (:func:`fit_expert`)
+    and attach them to ``model`` as its experts (antpoint.ml.experts), in the order of
+    ``groups``; ``fitted`` holds those already trained elsewhere, by :func:`expert_name`."""
+    fitted = fitted or {}
     section: dict = {"mix": MIX, "kinds": {}}
     for kind, names in groups.items():
-        if on_stage is not None:
-            on_stage(f"expert for {kind} ({', '.join(names)})")
-        part = dataclasses.replace(data, subsets={n: data.subsets[n] for n in names})
-        expert, _, _, cal = _fit_network(part, expert_config, on_epoch, on_batch)
-        stored = expert.predictor()  # the weights and statistics as a checkpoint holds them
-        arch = expert.net.arch()
-        t = expert.meta["training"]
-        section["kinds"][kind] = {
-            "subsets": list(names),
-            "hidden": arch["hidden"],
-            "layers": arch["layers"],
-            "training": {k: t[k] for k in ("epochs_run", "best_epoch", "best_val_loss", "n_fit")},
-            "seconds": float(sum(expert.history["seconds"])),
-        }
-        model.arrays.update(Experts.arrays_of(kind, stored.weights, stored.norm))
-        # Its own interval, for predict --kind: the expert alone on its subsets' calibration
-        # part, which it did not fit (null where the part is too small for one).
-        own = calibrate(stored, cal["x"], cal["y"])
-        section["kinds"][kind]["calibration"] = None
-        if own is not None:
-            header, arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
-            section["kinds"][kind]["calibration"] = header
-            model.arrays.update(arrays)
+        name = expert_name(kind)
+        if name in fitted:
+            entry, arrays = fitted[name]
+        else:
+            if on_stage is not None:
+                on_stage(f"{name} ({', '.join(names)})")
+            entry, arrays = fit_expert(
+                _expert_part(data, names),
+                config,
+                kind,
+                _named(on_epoch, name),
+                _named(on_batch, name),
+            )
+        section["kinds"][kind] = entry
+        model.arrays.update(arrays)
     model.extensions[EXPERTS_EXTENSION] = section
+
+
+def auto_workers(threads: int | None, experts: int) -> int:
+    """``--workers`` by default: one process per network where the cores allow it (each with
+    ``threads`` threads, or one), the main network and its ``experts``; 1 without experts."""
+    if experts < 1:
+        return 1
+    cores = os.cpu_count() or 1
+    return max(1, min(1 + experts, cores // (threads or 1)))
+
+
+def expert_lanes(data: Dataset, config: TrainConfig, groups: dict[str, list[str]]) -> list:
+    """The experts that train in worker processes (``config.workers`` - 1 of them, no more
+    than there are experts), split so that each worker fits about as many cases."""
+    if worker_count(config, groups) == 0:
+        return []
+    sizes = {kind: sum(data.subsets[n].train.size for n in names) for kind, names in groups.items()}
+    return [
+        [Task(expert_name(k), (_expert_part(data, groups[k]), config, k)) for k in kinds]
+        for kinds in balanced(sizes, config.workers - 1)
+    ]
+
+
+def _expert_done(name: str, fitted: tuple[dict, dict]) -> str:
+    t, seconds = fitted[0]["training"], fitted[0]["seconds"]
+    return (
+        f"{name} ({', '.join(fitted[0]['subsets'])}): done, {t['epochs_run']} epochs "
+        f"(best {t['best_epoch']}) in {seconds:.0f} s"
+    )
+
+
+def worker_count(config: TrainConfig, groups: dict[str, list[str]]) -> int:
+    """How many worker processes train experts beside the main network."""
+    return min(config.workers - 1, len(groups)) if groups else 0
+
+
+def with_worker_threads(config: TrainConfig, groups: dict[str, list[str]]) -> TrainConfig:
+    """``config`` with the torch threads of each process set, where workers train beside it
+    and no ``threads`` were given: the cores shared out, so that the processes do not fight
+    over them."""
+    workers = worker_count(config, groups)
+    if workers == 0 or config.threads is not None:
+        return config
+    cores = os.cpu_count() or 1
+    return dataclasses.replace(config, threads=max(1, cores // (1 + workers)))
 
 
 def _fit_network(
@@ -588,7 +732,9 @@ def _fit_network(
         n_kinds=len(KINDS) if heads is not None else 0,
         width=heads is not None and heads.has_width,
     ).to(device)
-    optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+    # foreach: the update as a few calls over every tensor at once, the same numbers as the
+    # loop over them that the CPU gets by default (tests/test_ml_train.py), about 8 % sooner.
+    optimiser = torch.optim.Adam(net.parameters(), lr=config.learning_rate, foreach=True)
     scheduler = None  # a factor of 1 keeps the rate constant, as the paper trains
     if config.lr_factor < 1.0:
         scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(

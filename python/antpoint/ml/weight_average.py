@@ -35,7 +35,7 @@ class WeightAverage:
     def __init__(self, net: torch.nn.Module, steps: float):
         if not steps >= 1:
             raise ConfigError(f"weight average: a horizon of at least one step, got {steps}")
-        self._params = list(net.parameters())
+        self._params: list[torch.Tensor] = list(net.parameters())
         self._average = [p.detach().clone() for p in self._params]
         self._decay = 1.0 - 1.0 / steps
         self._n = 0
@@ -45,8 +45,9 @@ class WeightAverage:
         self._n += 1
         decay = min(self._decay, (1.0 + self._n) / (10.0 + self._n))
         with torch.no_grad():
-            for a, p in zip(self._average, self._params, strict=True):
-                a.lerp_(p, 1.0 - decay)
+            # One call over every tensor (as torch.optim.swa_utils does): the same numbers as
+            # a lerp_ per tensor, without a Python loop on each optimiser step.
+            torch._foreach_lerp_(self._average, self._params, 1.0 - decay)
 
     @contextlib.contextmanager
     def swapped_in(self) -> Iterator[None]:

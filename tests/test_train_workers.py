@@ -1,0 +1,184 @@
+"""The experts trained in worker processes beside the main network (train --workers,
+antpoint.ml.parallel): the same weights as trained in turn, their progress relayed under their
+own names, failures reported, and no worker left behind."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+import torch  # noqa: E402
+
+import worker_tasks  # noqa: E402
+from antpoint.cli.app import main  # noqa: E402
+from antpoint.errors import AntpointError, ConfigError  # noqa: E402
+from antpoint.ml.parallel import Lanes, Task, WorkerFailed, balanced  # noqa: E402
+from antpoint.ml.train import (  # noqa: E402
+    TrainConfig,
+    auto_workers,
+    expert_name,
+    train,
+    with_worker_threads,
+)
+
+EPOCHS = 4
+GROUPS = {"inner": ["S1"], "outer": ["S2"], "wear": ["S3"]}
+
+
+def _without_seconds(section):
+    """A checkpoint section with the wall-clock times taken out: all else must agree."""
+    if isinstance(section, dict):
+        return {k: _without_seconds(v) for k, v in section.items() if k != "seconds"}
+    if isinstance(section, list):
+        return [_without_seconds(v) for v in section]
+    return section
+
+
+@pytest.fixture(scope="module")
+def trained_both_ways(kind_dataset):
+    """{workers: (model, epoch reports, batch reports, stage lines)} for 1, 2 and 4 workers."""
+    from antpoint.ml.data import load_dataset
+
+    data = load_dataset(kind_dataset)
+    runs = {}
+    for workers in (1, 2, 4):
+        epochs, batches, stages = [], [], []
+        config = TrainConfig(
+            epochs=EPOCHS, patience=EPOCHS, seed=0, threads=1, experts=True, workers=workers
+        )
+        model = train(data, config, epochs.append, batches.append, stages.append)
+        runs[workers] = (model, epochs, batches, stages)
+    return runs
+
+
+@pytest.mark.parametrize("workers", [2, 4])
+def test_experts_trained_beside_the_main_network_are_those_trained_in_turn(
+    trained_both_ways, workers
+):
+    in_turn, beside = trained_both_ways[1][0], trained_both_ways[workers][0]
+    for name, weight in in_turn.net.state_dict().items():
+        assert torch.equal(weight, beside.net.state_dict()[name]), name
+    assert list(in_turn.arrays) == list(beside.arrays)  # the same arrays, in the same order
+    for name, array in in_turn.arrays.items():
+        np.testing.assert_array_equal(array, beside.arrays[name], err_msg=name)
+    assert _without_seconds(in_turn.extensions) == _without_seconds(beside.extensions)
+    assert in_turn.history["loss"] == beside.history["loss"]
+
+
+def test_each_network_reports_its_progress_under_its_own_name_and_lane(trained_both_ways):
+    model, epochs, batches, stages = trained_both_ways[2]
+    main_epochs = [r for r in epochs if r.network == ""]
+    assert [r.epoch for r in main_epochs] == list(range(1, EPOCHS + 1))
+    assert {r.lane for r in main_epochs} == {0}
+    for kind in GROUPS:
+        name = expert_name(kind)
+        mine = [r for r in epochs if r.network == name]
+        assert [r.epoch for r in mine] == list(range(1, EPOCHS + 1))
+        assert {r.lane for r in mine} == {1}  # two workers: the main process and one lane
+        # Throttled, but each epoch's last batch always arrives: the bar ends full.
+        ends = {r.epoch for r in batches if r.network == name and r.batch == r.batches}
+        assert ends == set(range(1, EPOCHS + 1))
+        done = [line for line in stages if line.startswith(f"{name} ") and "done" in line]
+        assert len(done) == 1 and f"{EPOCHS} epochs" in done[0]
+    assert "beside the main network" in stages[0]
+    # In turn, the expert's reports carry its name too, from this process.
+    in_turn = trained_both_ways[1][1]
+    assert {(r.network, r.lane) for r in in_turn} == {("", 0)} | {
+        (expert_name(k), 0) for k in GROUPS
+    }
+
+
+def test_the_experts_are_shared_out_by_their_cases():
+    sizes = {"inner": 11_200, "outer": 11_200, "wear": 22_400}
+    assert balanced(sizes, 1) == [["wear", "inner", "outer"]]
+    assert balanced(sizes, 2) == [["wear"], ["inner", "outer"]]
+    assert balanced(sizes, 3) == [["wear"], ["inner"], ["outer"]]
+    assert balanced(sizes, 8) == [["wear"], ["inner"], ["outer"]]  # no empty lanes
+
+
+def test_by_default_each_network_gets_a_process_while_the_cores_last(monkeypatch):
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert auto_workers(None, 3) == 2  # two cores: the main network and one worker
+    assert auto_workers(2, 3) == 1  # two threads each fill the two cores
+    assert auto_workers(None, 0) == 1  # no experts: nothing to train beside
+    monkeypatch.setattr(os, "cpu_count", lambda: 16)
+    assert auto_workers(None, 3) == 4
+    assert auto_workers(8, 3) == 2
+
+
+def test_the_workers_share_out_the_cores_unless_threads_are_given(monkeypatch):
+    monkeypatch.setattr(os, "cpu_count", lambda: 16)
+    config = TrainConfig(experts=True, workers=4)
+    assert with_worker_threads(config, GROUPS).threads == 4
+    assert with_worker_threads(TrainConfig(experts=True, workers=4, threads=2), GROUPS).threads == 2
+    assert with_worker_threads(TrainConfig(experts=True), GROUPS).threads is None  # in turn
+
+
+def test_workers_without_experts_are_refused_in_one_line(kind_dataset, tmp_path, capsys):
+    with pytest.raises(ConfigError, match="only the experts train beside"):
+        TrainConfig(workers=2).check()
+    code = main(["train", "--dataset", str(kind_dataset), "--out", str(tmp_path / "m.pt"),
+                 "--workers", "2"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "--workers 2" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_lanes_hand_back_every_result_by_name_and_relay_the_reports():
+    epochs, stages = [], []
+    tasks = [[Task("three", (3,)), Task("two", (2,))], [Task("four", (4,))]]
+    lanes = Lanes(
+        worker_tasks.squares,
+        tasks,
+        on_epoch=epochs.append,
+        on_stage=stages.append,
+        describe=lambda name, result: f"{name}: {len(result)}",
+    )
+    with lanes:
+        results = lanes.results()
+    assert results == {"three": [0, 1, 4, 9], "two": [0, 1, 4], "four": [0, 1, 4, 9, 16]}
+    assert sorted((r.network, r.lane, r.epoch) for r in epochs) == sorted(
+        [("three", 1, e) for e in (1, 2, 3)]
+        + [("two", 1, e) for e in (1, 2)]
+        + [("four", 2, e) for e in (1, 2, 3, 4)]
+    )
+    assert sorted(stages) == ["four: 5", "three: 4", "two: 3"]
+
+
+def test_a_worker_that_raises_hands_back_its_traceback():
+    # A bug in what the worker runs: the whole traceback, as it would be without workers.
+    with Lanes(worker_tasks.fails, [[Task("the planted one", ())]]) as lanes:
+        with pytest.raises(RuntimeError, match="(?s)the planted one failed.*ValueError: planted"):
+            lanes.results()
+
+
+def test_a_worker_that_dies_without_a_word_is_noticed_in_one_line():
+    # Killed from outside (for memory, say): the machine's doing, an AntpointError, one line.
+    ended = "^the worker process training doomed ended with status 3"
+    with Lanes(worker_tasks.dies, [[Task("doomed", ())]]) as lanes:
+        with pytest.raises(WorkerFailed, match=ended) as caught:
+            lanes.results()
+    assert isinstance(caught.value, AntpointError) and "\n" not in str(caught.value)
+
+
+def test_leaving_the_block_ends_the_workers_at_once():
+    started: list = []
+    lanes = Lanes(worker_tasks.sleeps, [[Task("sleeper", (600.0,))]], on_epoch=started.append)
+    with pytest.raises(RuntimeError, match="the caller's own failure"):
+        with lanes:
+            pids = lanes.pids
+            deadline = time.monotonic() + 60
+            while not started and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert started, "the worker never started"
+            left = time.monotonic()
+            raise RuntimeError("the caller's own failure")
+    assert time.monotonic() - left < 3.0
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
