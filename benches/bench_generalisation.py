@@ -282,6 +282,17 @@ def score(model, baseline, data: Dataset, everything: bool) -> dict:
     return out
 
 
+def _workers(args: argparse.Namespace, experts: bool) -> int:
+    """``--workers`` for a spec's training: the experts beside the main network (the same
+    weights either way, so the checkpoint's name does not say)."""
+    from antpoint.ml.experts import EXPERT_KINDS
+    from antpoint.ml.train import auto_workers
+
+    if not experts:
+        return 1
+    return args.workers or auto_workers(args.threads, len(EXPERT_KINDS))
+
+
 def _train_or_load(data: Dataset, path: Path, config) -> tuple:
     """The checkpoint at ``path`` (trained on ``data`` with ``config`` when absent), loaded as
     a user would load it (the numpy checkpoint), and its training seconds."""
@@ -371,6 +382,13 @@ def main() -> None:
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
     )
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes training at once with experts (train --workers; the same weights; "
+        "default: as many as the cores allow with --threads each)",
+    )
     ap.add_argument("--build-threads", type=int, default=2, help="the core's threads")
     ap.add_argument("--workdir", default="bench_gen")
     ap.add_argument("--shifts", default=None, help="comma list of shift keys (default: all)")
@@ -429,6 +447,7 @@ def main() -> None:
             seed=args.train_seed,
             threads=args.threads,
             device="cpu",
+            workers=_workers(args, bool(options.get("experts"))),
             **options,  # type: ignore[arg-type]
         )
         model, seconds = _train_or_load(data, model_path, config)
