@@ -33,8 +33,8 @@ NOT_RUN = {
         "the full 68,000-case robust build: benches/bench_generalisation.py runs it"
     ),
     "antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts": (
-        "twelve minutes on the full robust build above; tests/test_ml_experts.py trains with "
-        "--experts on the command line"
+        "9-12 minutes on the full robust build above (docs/learning.md); "
+        "tests/test_ml_experts.py trains with --experts on the command line"
     ),
     "antpoint dataset build --spec paper-robust --seed 7 --out robust_s7.h5": (
         "a second full robust draw: benches/bench_generalisation.py --draws 2 builds one"
@@ -50,7 +50,7 @@ NOT_RUN = {
     "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20 "
     "--features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms --stop-on mse "
     "--experts": (
-        "14-16 minutes on the three full robust draws above (docs/learning.md); "
+        "11-16 minutes on the three full robust draws above (docs/learning.md); "
         "tests/test_ml_cli.py trains with --features ap10-v2 and with --average-epochs on the "
         "command line"
     ),
