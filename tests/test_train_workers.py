@@ -80,9 +80,12 @@ def test_each_network_reports_its_progress_under_its_own_name_and_lane(trained_b
         mine = [r for r in epochs if r.network == name]
         assert [r.epoch for r in mine] == list(range(1, EPOCHS + 1))
         assert {r.lane for r in mine} == {1}  # two workers: the main process and one lane
-        # Throttled, but each epoch's last batch always arrives: the bar ends full.
-        ends = {r.epoch for r in batches if r.network == name and r.batch == r.batches}
+        # Throttled, but each epoch's last batch always arrives: the bar ends full; then
+        # the network's last report once more, marked done, and nothing after it.
+        mine_batches = [r for r in batches if r.network == name]
+        ends = {r.epoch for r in mine_batches if r.batch == r.batches and not r.done}
         assert ends == set(range(1, EPOCHS + 1))
+        assert [r.done for r in mine_batches].index(True) == len(mine_batches) - 1
         done = [line for line in stages if line.startswith(f"{name} ") and "done" in line]
         assert len(done) == 1 and f"{EPOCHS} epochs" in done[0]
     assert "beside the main network" in stages[0]

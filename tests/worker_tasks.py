@@ -18,6 +18,7 @@ class Report:
     batches: int = 1
     network: str = ""
     lane: int = 0
+    done: bool = False
 
 
 def squares(n: int, on_epoch=None, on_batch=None) -> list[int]:

@@ -367,6 +367,10 @@ def train_command(
             total = b.epochs * b.batches
             lanes[b.lane] = (bar.add_task("train", total=total, network="", epoch=""), b.network)
         task, network = lanes[b.lane]
+        if b.done:  # a worker's network has finished: its "done" line says how
+            bar.remove_task(task)
+            del lanes[b.lane]
+            return
         if network != b.network:
             bar.reset(task, total=b.epochs * b.batches, completed=0)
             lanes[b.lane] = (task, b.network)

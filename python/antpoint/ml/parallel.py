@@ -10,8 +10,10 @@ train while the main network does, instead of after it.
 :class:`Lanes` runs the jobs of each lane (a list of tasks) in one spawned process, one task
 after the other, and hands their progress back to the caller's callbacks from a thread of the
 parent process, with each report stamped with its network's name and its lane (lane 0 is the
-parent). It never imports what it runs: the function is named by the caller, and pickled by its
-qualified name, as :mod:`multiprocessing` does.
+parent), and a last batch report marked ``done`` when a network has finished. It never imports
+what it runs: the function is named by the caller, and pickled by its qualified name, as
+:mod:`multiprocessing` does; its reports need only be frozen dataclasses with the fields
+``network``, ``lane``, ``batch``, ``batches`` and ``done``.
 
 Ctrl-C reaches only the parent: the workers start with SIGINT ignored (a spawned interpreter
 keeps an ignored signal ignored), so that they print no traceback of their own, and the parent
@@ -76,6 +78,7 @@ class _Relay:
     def __init__(self, out: Any, name: str, lane: int):
         self._out, self._name, self._lane = out, name, lane
         self._last = 0.0
+        self._report: Any = None  # the last batch report, sent or not
 
     def _put(self, kind: str, report: Any) -> None:
         self._out.put((kind, dataclasses.replace(report, network=self._name, lane=self._lane)))
@@ -84,11 +87,17 @@ class _Relay:
         self._put("epoch", report)
 
     def on_batch(self, report: Any) -> None:
+        self._report = report
         now = time.monotonic()
         if report.batch < report.batches and now - self._last < 1.0 / BATCH_REPORTS_PER_SECOND:
             return
         self._last = now
         self._put("batch", report)
+
+    def finished(self) -> None:
+        """The network's last report again, marked ``done``: its progress bar can go."""
+        if self._report is not None:
+            self._put("batch", dataclasses.replace(self._report, done=True))
 
 
 def _work(fn: Callable[..., Any], tasks: Sequence[Task], lane: int, out: Any) -> None:
@@ -104,6 +113,7 @@ def _work(fn: Callable[..., Any], tasks: Sequence[Task], lane: int, out: Any) ->
         except BaseException:
             out.put(("error", task.name, traceback.format_exc()))
             return
+        relay.finished()
         out.put(("result", task.name, result))
 
 

@@ -223,6 +223,7 @@ class BatchReport:
     batches: int  # batches per epoch
     network: str = ""  # as in EpochReport
     lane: int = 0
+    done: bool = False  # the network has finished (a worker's last report of it)
 
 
 def resolve_device(name: str) -> torch.device:
