@@ -36,16 +36,19 @@ def _without_seconds(section):
 
 
 def same_model(a, b) -> bool:
-    """Every weight, array, extension and loss of the two models equal (times aside)."""
-    weights = all(
-        np.array_equal(w.numpy(), b.net.state_dict()[k].numpy())
-        for k, w in a.net.state_dict().items()
+    """Every weight, array, extension, setting and loss of the two models equal (the
+    wall-clock times aside)."""
+    mine, theirs = a.net.state_dict(), b.net.state_dict()
+    weights = list(mine) == list(theirs) and all(
+        np.array_equal(w.numpy(), theirs[k].numpy()) for k, w in mine.items()
     )
     arrays = list(a.arrays) == list(b.arrays) and all(
         np.array_equal(v, b.arrays[k]) for k, v in a.arrays.items()
     )
     extensions = _without_seconds(a.extensions) == _without_seconds(b.extensions)
-    return weights and arrays and extensions and a.history["loss"] == b.history["loss"]
+    settings = _without_seconds(a.meta) == _without_seconds(b.meta)
+    same_losses = a.history["loss"] == b.history["loss"]
+    return weights and arrays and extensions and settings and same_losses
 
 
 def main() -> None:

@@ -58,18 +58,25 @@ def test_the_handlers_are_put_back_after_a_command(capsys):
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
 
 
-def _run_and_signal(args: list[str], cwd: Path, signum: int, after_s: float, limit_s: float):
-    """Start ``antpoint ARGS``, send ``signum`` after ``after_s``; return (status, stderr,
-    seconds from the signal to the end). A process still running ``limit_s`` later is killed
-    and the test fails."""
-    proc = subprocess.Popen(
+def _start(args: list[str], cwd: Path, group: bool = False) -> subprocess.Popen:
+    """``antpoint ARGS`` started, its stderr piped; with ``group``, in a process group of its
+    own, as a terminal's foreground job is (Ctrl-C there reaches the whole group)."""
+    return subprocess.Popen(
         [sys.executable, "-m", "antpoint", *args],
         cwd=cwd,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "COLUMNS": "200"},
+        start_new_session=group,
     )
+
+
+def _run_and_signal(args: list[str], cwd: Path, signum: int, after_s: float, limit_s: float):
+    """Start ``antpoint ARGS``, send ``signum`` after ``after_s``; return (status, stderr,
+    seconds from the signal to the end). A process still running ``limit_s`` later is killed
+    and the test fails."""
+    proc = _start(args, cwd)
     time.sleep(after_s)
     assert proc.poll() is None, "the command ended before the signal: make it longer"
     sent = time.monotonic()
@@ -122,15 +129,7 @@ def test_ctrl_c_stops_a_training_and_its_workers_with_no_traceback(tmp_path, kin
     experts (train --workers) must leave the parent to answer it, and end with it."""
     args = ["train", "--dataset", str(kind_dataset), "--out", "m.pt", "--experts", "--workers",
             "2", "--threads", "1", "--epochs", "100000", "--patience", "100000"]  # fmt: skip
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "antpoint", *args],
-        cwd=tmp_path,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "COLUMNS": "200"},
-        start_new_session=True,  # a group of its own, as a terminal's foreground job is
-    )
+    proc = _start(args, tmp_path, group=True)
     assert proc.stderr is not None
     lines = []
     for line in proc.stderr:

@@ -7,12 +7,9 @@ from __future__ import annotations
 import os
 import time
 
-import numpy as np
 import pytest
 
 pytest.importorskip("torch")
-
-import torch  # noqa: E402
 
 import worker_tasks  # noqa: E402
 from antpoint.cli.app import main  # noqa: E402
@@ -25,18 +22,16 @@ from antpoint.ml.train import (  # noqa: E402
     train,
     with_worker_threads,
 )
+from bench_modules import bench_module  # noqa: E402
 
 EPOCHS = 4
 GROUPS = {"inner": ["S1"], "outer": ["S2"], "wear": ["S3"]}
 
 
-def _without_seconds(section):
-    """A checkpoint section with the wall-clock times taken out: all else must agree."""
-    if isinstance(section, dict):
-        return {k: _without_seconds(v) for k, v in section.items() if k != "seconds"}
-    if isinstance(section, list):
-        return [_without_seconds(v) for v in section]
-    return section
+@pytest.fixture(scope="module")
+def bench():
+    """benches/bench_train_workers.py, whose comparison of two models the tests share."""
+    yield from bench_module("bench_train_workers")
 
 
 @pytest.fixture(scope="module")
@@ -58,16 +53,12 @@ def trained_both_ways(kind_dataset):
 
 @pytest.mark.parametrize("workers", [2, 4])
 def test_experts_trained_beside_the_main_network_are_those_trained_in_turn(
-    trained_both_ways, workers
+    trained_both_ways, workers, bench
 ):
+    # Every weight, array (in the same order), extension and loss; the wall-clock times aside.
     in_turn, beside = trained_both_ways[1][0], trained_both_ways[workers][0]
-    for name, weight in in_turn.net.state_dict().items():
-        assert torch.equal(weight, beside.net.state_dict()[name]), name
-    assert list(in_turn.arrays) == list(beside.arrays)  # the same arrays, in the same order
-    for name, array in in_turn.arrays.items():
-        np.testing.assert_array_equal(array, beside.arrays[name], err_msg=name)
-    assert _without_seconds(in_turn.extensions) == _without_seconds(beside.extensions)
-    assert in_turn.history["loss"] == beside.history["loss"]
+    assert set(beside.extensions["experts"]["kinds"]) == set(GROUPS)
+    assert bench.same_model(in_turn, beside)
 
 
 def test_each_network_reports_its_progress_under_its_own_name_and_lane(trained_both_ways):
