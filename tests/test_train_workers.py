@@ -87,6 +87,30 @@ def test_each_network_reports_its_progress_under_its_own_name_and_lane(trained_b
     }
 
 
+def test_a_worker_killed_mid_training_stops_the_main_network_within_a_few_steps(kind_dataset):
+    """The main network does not train on towards a model it cannot finish: a worker killed
+    from outside (as the kernel kills for memory) ends the training in one line."""
+    import multiprocessing
+
+    from antpoint.ml.data import load_dataset
+
+    data = load_dataset(kind_dataset)
+    config = TrainConfig(epochs=500, patience=500, seed=0, threads=1, experts=True, workers=2)
+    main_epochs = []
+
+    def on_epoch(report):
+        if report.network == "":
+            main_epochs.append(report.epoch)
+            if report.epoch == 1:
+                for worker in multiprocessing.active_children():
+                    worker.kill()
+
+    with pytest.raises(WorkerFailed, match="ended with status -9 before it finished .*memory"):
+        train(data, config, on_epoch=on_epoch)
+    assert 1 <= len(main_epochs) < 100  # of 500: stopped within a second or so, not at the end
+    assert multiprocessing.active_children() == []
+
+
 def test_the_experts_are_shared_out_by_their_cases():
     sizes = {"inner": 11_200, "outer": 11_200, "wear": 22_400}
     assert balanced(sizes, 1) == [["wear", "inner", "outer"]]
