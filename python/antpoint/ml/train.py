@@ -142,6 +142,8 @@ class TrainConfig:
     average_epochs: float = 0.0
     #: Processes that train networks at once: with ``experts``, up to one per expert trains
     #: in a worker beside the main network (antpoint.ml.parallel); the weights are the same.
+    #: The workers are spawned, so a script that calls :func:`train` with more than 1 needs
+    #: the ``if __name__ == "__main__":`` guard that :mod:`multiprocessing` asks for.
     workers: int = 1
 
     def check(self) -> None:
