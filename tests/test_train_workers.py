@@ -5,7 +5,10 @@ own names, failures reported, and no worker left behind."""
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -182,6 +185,35 @@ def test_a_worker_that_dies_without_a_word_is_noticed_in_one_line():
         with pytest.raises(WorkerFailed, match=ended) as caught:
             lanes.results()
     assert isinstance(caught.value, AntpointError) and "\n" not in str(caught.value)
+
+
+def test_a_task_of_many_megabytes_reaches_its_worker_whole():
+    blob = bytes(range(256)) * 40_000  # 10 MB, far more than a pipe holds at once
+    with Lanes(worker_tasks.length, [[Task("big", (blob,))]]) as lanes:
+        assert lanes.results() == {"big": len(blob)}
+
+
+def test_a_worker_that_cannot_start_is_one_line_not_a_hang(tmp_path):
+    """A script without the ``__main__`` guard: each spawned worker runs the script again and
+    fails before it reads its task. The parent must not wait for it to read (a task of many
+    megabytes fills the pipe); it reports the worker's exit instead."""
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "import sys\n"
+        f"sys.path.insert(0, {str(Path(worker_tasks.__file__).parent)!r})\n"
+        "import worker_tasks\n"
+        "from antpoint.ml.parallel import Lanes, Task\n"
+        "with Lanes(worker_tasks.length, [[Task('big', (b'x' * 10_000_000,))]]) as lanes:\n"
+        "    lanes.results()\n"
+    )
+    try:
+        run = subprocess.run(
+            [sys.executable, str(script)], capture_output=True, text=True, timeout=60
+        )
+    except subprocess.TimeoutExpired:
+        pytest.fail("the parent hung on a worker that never started")
+    assert run.returncode == 1
+    assert "WorkerFailed: the worker process training big ended with status 1" in run.stderr
 
 
 def test_leaving_the_block_ends_the_workers_at_once():

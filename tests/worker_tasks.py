@@ -40,3 +40,8 @@ def dies(on_epoch=None, on_batch=None) -> None:
 def sleeps(seconds: float, on_epoch=None, on_batch=None) -> None:
     on_epoch(Report(1, 1))  # the parent knows it has started
     time.sleep(seconds)
+
+
+def length(blob, on_epoch=None, on_batch=None) -> int:
+    """The length of a (large) argument: its data must reach the worker whole."""
+    return len(blob)

@@ -15,6 +15,11 @@ what it runs: the function is named by the caller, and pickled by its qualified 
 :mod:`multiprocessing` does; its reports need only be frozen dataclasses with the fields
 ``network``, ``lane``, ``batch``, ``batches`` and ``done``.
 
+A worker's tasks, with their data, go down a pipe of their own once it has started, from a
+thread: a worker that fails before it reads them (a script without the ``__main__`` guard that
+spawning needs) is then reported by its exit status, where sending them with the start would
+block the parent for good.
+
 Ctrl-C reaches only the parent: the workers start with SIGINT ignored (a spawned interpreter
 keeps an ignored signal ignored), so that they print no traceback of their own, and the parent
 ends them when it stops, for any reason. A worker that fails sends its traceback; one that dies
@@ -100,9 +105,12 @@ class _Relay:
             self._put("batch", dataclasses.replace(self._report, done=True))
 
 
-def _work(fn: Callable[..., Any], tasks: Sequence[Task], lane: int, out: Any) -> None:
-    """A worker's whole life: each task in turn, its reports and result put on ``out``."""
+def _work(fn: Callable[..., Any], lane: int, tasks_in: Any, out: Any) -> None:
+    """A worker's whole life: its tasks read from ``tasks_in``, each run in turn, its reports
+    and result put on ``out``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C for both
+    tasks = tasks_in.recv()
+    tasks_in.close()
     for task in tasks:
         relay = _Relay(out, task.name, lane)
         try:
@@ -115,6 +123,16 @@ def _work(fn: Callable[..., Any], tasks: Sequence[Task], lane: int, out: Any) ->
             return
         relay.finished()
         out.put(("result", task.name, result))
+
+
+def _send(writer: Any, tasks: list[Task]) -> None:
+    """The tasks to a worker; a worker that has died already is noticed by its exit status."""
+    try:
+        writer.send(tasks)
+    except OSError:
+        pass
+    finally:
+        writer.close()
 
 
 class Lanes:
@@ -161,19 +179,28 @@ class Lanes:
         in_main = threading.current_thread() is threading.main_thread()
         if in_main:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+        pipes = []
         try:
-            for lane, tasks in enumerate(self._lanes, start=1):
+            for lane in range(1, len(self._lanes) + 1):
+                reader, writer = self._context.Pipe(duplex=False)
                 process = self._context.Process(
                     target=_work,
-                    args=(self._fn, tasks, lane, self._queue),
+                    args=(self._fn, lane, reader, self._queue),
                     name=f"antpoint-lane-{lane}",
                     daemon=True,
                 )
                 process.start()
+                reader.close()  # the worker's end: a worker that dies closes the pipe
                 self._processes.append(process)
+                pipes.append(writer)
         finally:
             if in_main:
                 signal.signal(signal.SIGINT, previous)
+        # The tasks (their data: hundreds of MB) go down a pipe of their own, from a thread,
+        # once the worker has started: in the start's own pipe, a worker that failed before it
+        # read them (its interpreter starting, say) would block the parent for good.
+        for writer, tasks in zip(pipes, self._lanes, strict=True):
+            threading.Thread(target=_send, args=(writer, tasks), daemon=True).start()
         self._thread.start()
         return self
 
