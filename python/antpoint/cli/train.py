@@ -9,7 +9,6 @@ the command runs.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 from typing import Annotated
@@ -248,7 +247,6 @@ def train_command(
         if not 0.0 <= weight <= 1e3:
             raise ConfigError(f"{name} {weight:g}: expected a weight from 0 to 1000")
     check_threads(threads)
-    check_threads(workers, "--workers")
     if channel and len(set(channel)) != len(channel):
         twice = next(c for c in channel if channel.count(c) > 1)
         raise ConfigError(f"--channel {twice}: given twice; name each channel once")
@@ -289,7 +287,13 @@ def train_command(
         race=race,
         race_epochs=race_epochs,
         average_epochs=average_epochs,
-        workers=workers if workers is not None else 1,
+        # By default one process per expert the dataset may give, while the cores last; the
+        # training takes no more than it has experts (train.worker_count).
+        workers=(
+            workers
+            if workers is not None
+            else auto_workers(threads, len(EXPERT_KINDS) if experts else 0)
+        ),
     )
     config.check()
     resolve_device(device.value)  # --device cuda without CUDA fails before the dataset is read
@@ -297,8 +301,7 @@ def train_command(
     console = Console()
     progress = Console(stderr=True)
     # The workers at most (the experts are not known before the dataset is), for the memory.
-    planned = workers if workers is not None else auto_workers(threads, len(EXPERT_KINDS))
-    beside = planned - 1 if experts else 0
+    beside = config.workers - 1
     data = load_datasets(
         dataset,
         subsets_argument(subset),
@@ -308,8 +311,6 @@ def train_command(
     )
     source = " + ".join(data.paths)
     groups = check_experts(data, config)  # before any progress line: a refusal is one line
-    if workers is None:
-        config = dataclasses.replace(config, workers=auto_workers(threads, len(groups)))
     processes = 1 + worker_count(config, groups)
     race_data = [
         load_datasets([f], subsets_argument(subset), channels=data.channels, copies=TRAINING_COPIES)
