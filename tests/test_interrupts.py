@@ -116,12 +116,20 @@ def test_ctrl_c_stops_a_long_simulation_within_a_second(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_ctrl_c_stops_a_training_and_its_workers_with_no_traceback(tmp_path, kind_dataset):
+@pytest.mark.parametrize(
+    "when",
+    [
+        # The workers have just started; the parent's first steps lazily import numpy.random,
+        # whose extension swallowed the KeyboardInterrupt in about one try in four until the
+        # training loop checked for a swallowed interrupt.
+        "beside the main network",
+        " epoch ",  # an expert has trained an epoch in its worker
+    ],
+    ids=["while-the-workers-start", "while-they-train"],
+)
+def test_ctrl_c_stops_a_training_and_its_workers_with_no_traceback(tmp_path, kind_dataset, when):
     """Ctrl-C at a terminal reaches the whole process group: the workers that train the
-    experts (train --workers) must leave the parent to answer it, and end with it. (Sent the
-    moment the workers start, the parent misses the first Ctrl-C in some tries: a defect
-    not yet understood, so the test sends it once an expert is training.)"""
-    when = " epoch "  # an expert has trained an epoch in its worker
+    experts (train --workers) must leave the parent to answer it, and end with it."""
     args = ["train", "--dataset", str(kind_dataset), "--out", "m.pt", "--experts", "--workers",
             "2", "--threads", "1", "--epochs", "100000", "--patience", "100000"]  # fmt: skip
     proc = _start(args, tmp_path, group=True)
@@ -155,3 +163,73 @@ def test_ctrl_c_stops_a_training_and_its_workers_with_no_traceback(tmp_path, kin
         time.sleep(0.1)
     else:
         pytest.fail("a worker outlived the interrupted training")
+
+
+def _swallow_ctrl_c_in_a_step(monkeypatch, armed) -> list[int]:
+    """From the moment ``armed()`` is true, count the training steps (backward passes), and
+    in the first one send this process SIGINT and swallow the KeyboardInterrupt there, as a C
+    extension may (numpy's lazy import of numpy.random did, in a training's first steps)."""
+    import torch
+
+    steps: list[int] = []
+    real = torch.Tensor.backward
+
+    def backward(self, *args, **kwargs):
+        if armed():
+            steps.append(len(steps) + 1)
+            if len(steps) == 1:
+                try:
+                    os.kill(os.getpid(), signal.SIGINT)
+                    time.sleep(0.05)  # the handler runs here
+                except KeyboardInterrupt:
+                    pass
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.Tensor, "backward", backward)
+    return steps
+
+
+@pytest.mark.parametrize("network", ["main", "race"])
+def test_a_swallowed_ctrl_c_stops_a_training_in_the_step_it_arrived_in(
+    capsys, tmp_path, monkeypatch, kind_dataset, network
+):
+    """A KeyboardInterrupt that a library swallowed must not let a training run on to its
+    last epoch (before, it did, and only the atomic writer's check said "interrupted")."""
+    from antpoint.ml import train as training
+
+    racing: list[bool] = []
+    if network == "race":  # its own loop, after the main network's
+        real_train_race = training.train_race
+
+        def train_race(*args, **kwargs):
+            racing.append(True)
+            return real_train_race(*args, **kwargs)
+
+        monkeypatch.setattr(training, "train_race", train_race)
+    steps = _swallow_ctrl_c_in_a_step(monkeypatch, lambda: network == "main" or bool(racing))
+    out = tmp_path / "m.pt"
+    args = ["train", "--dataset", str(kind_dataset), "--out", str(out), "--epochs", "30",
+            "--patience", "30", "--threads", "1"] + ["--race"] * (network == "race")  # fmt: skip
+    assert main(args) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == "interrupted"
+    assert steps == [1]  # no step after the one the signal arrived in
+    assert not out.exists()
+
+
+def test_a_swallowed_ctrl_c_stops_the_wait_for_the_workers():
+    """The parent waiting for its workers' results notices a Ctrl-C that was swallowed."""
+    import worker_tasks
+    from antpoint import interrupts
+    from antpoint.ml.parallel import Lanes, Task
+
+    with interrupts.handling_signals():
+        with Lanes(worker_tasks.sleeps, [[Task("sleeper", (20.0,))]]) as lanes:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+            except KeyboardInterrupt:
+                pass
+            waited = time.monotonic()
+            with pytest.raises(KeyboardInterrupt):
+                lanes.results()
+        assert time.monotonic() - waited < 1.0

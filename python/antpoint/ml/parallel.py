@@ -41,6 +41,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from antpoint import interrupts
 from antpoint.errors import AntpointError
 
 #: At most this many batch reports a second from each worker: its progress bar needs no more,
@@ -233,7 +234,7 @@ class Lanes:
         """Every task's result by its name, once all are done; WorkerFailed if one failed."""
         # A timed wait, so that Ctrl-C reaches the main thread while it waits.
         while not self._done.wait(0.2):
-            pass
+            interrupts.check()  # a Ctrl-C that a C extension swallowed
         self.check()
         return dict(self._results)
 

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from antpoint import interrupts
 from antpoint.errors import ConfigError
 from antpoint.ml.kinds import KINDS
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, race_inputs
@@ -127,6 +128,7 @@ def fit_race_network(
             loss = loss_fn(net(xt[idx]), yt[idx])
             loss.backward()
             optimiser.step()
+            interrupts.check()  # a swallowed Ctrl-C stops here (see antpoint.ml.train)
             total += loss.item() * idx.numel()
             if on_batch is not None:
                 on_batch(epoch, config.epochs, b, batches)

@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from antpoint import __version__
+from antpoint import __version__, interrupts
 from antpoint.errors import ConfigError
 from antpoint.limits import check_number, check_threads
 from antpoint.ml.calibration import after_training, calibrate, fit_intervals
@@ -776,6 +776,9 @@ def _fit_network(
             )
             loss.backward()
             optimiser.step()
+            # A Ctrl-C whose KeyboardInterrupt a C extension swallowed (numpy's lazy import of
+            # numpy.random does, in the first steps) stops the training here all the same.
+            interrupts.check()
             if average is not None:
                 average.update()
             total += loss.item() * idx.numel()
