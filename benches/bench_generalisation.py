@@ -378,6 +378,12 @@ def main() -> None:
         default=0.0,
         help="keep the weights' moving average over this many epochs (train --average-epochs)",
     )
+    ap.add_argument(
+        "--expert-epochs",
+        type=int,
+        default=None,
+        help="the most epochs of each expert (train --expert-epochs; default: --epochs)",
+    )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -435,6 +441,8 @@ def main() -> None:
             options["features"] = args.features
         if args.average_epochs:
             options["average_epochs"] = args.average_epochs
+        if args.expert_epochs and options.get("experts"):
+            options["expert_epochs"] = args.expert_epochs
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         tag += f"_draws-{args.draws}" if args.draws > 1 else ""
         tag += f"_seed-{args.train_seed}" if args.train_seed else ""

@@ -543,3 +543,35 @@ def test_experts_need_a_subset_that_shows_a_fault(kind_dataset):
     data = dataclasses.replace(data, subsets=hidden)
     with pytest.raises(ConfigError, match="no subset of the dataset shows a fault"):
         train(data, TrainConfig(epochs=1, threads=1, experts=True))
+
+
+@pytest.mark.parametrize("workers", [1, 2], ids=["in-turn", "in-a-worker"])
+def test_the_experts_train_for_their_own_number_of_epochs(tmp_path, kind_dataset, workers):
+    """--expert-epochs caps each expert, not the main network; patience still stops it."""
+    from antpoint.ml.checkpoint import load_model
+
+    out = tmp_path / "e.pt"
+    args = ["train", "--dataset", kind_dataset, "--out", out, "--epochs", "2",
+            "--patience", "100", "--threads", "1", "--experts", "--expert-epochs", "5",
+            "--workers", workers]  # fmt: skip
+    assert main([str(a) for a in args]) == 0
+    header = load_model(out).header
+    assert header["training"]["epochs_run"] == 2
+    kinds = header["extensions"]["experts"]["kinds"]
+    assert sorted(kinds) == ["inner", "outer", "wear"]
+    for entry in kinds.values():
+        assert entry["training"]["epochs_max"] == 5
+        assert entry["training"]["epochs_run"] == 5
+
+
+def test_expert_epochs_without_experts_is_one_line(capsys, tmp_path, kind_dataset):
+    out = tmp_path / "e.pt"
+    args = ["train", "--dataset", kind_dataset, "--out", out, "--epochs", "1",
+            "--expert-epochs", "5"]  # fmt: skip
+    assert main([str(a) for a in args]) == 1
+    err = capsys.readouterr().err.strip()
+    refusal = "--expert-epochs: only the experts read it; add --experts, or drop --expert-epochs"
+    assert err == f"error: {refusal}"
+    assert not out.exists()
+    assert main([str(a) for a in [*args, "--experts", "--expert-epochs", "0"]]) == 1
+    assert "--expert-epochs" in capsys.readouterr().err

@@ -100,6 +100,16 @@ def train_command(
         int,
         typer.Option("--patience", help="Epochs without a better validation loss before stopping."),
     ] = 12,
+    expert_epochs: Annotated[
+        int | None,
+        typer.Option(
+            "--expert-epochs",
+            help="Most epochs of each expert (with --experts; early stopping as for the main "
+            "network; default: --epochs). In its worker an expert can train longer than the "
+            "main network and still finish before it.",
+            show_default=False,
+        ),
+    ] = None,
     seed: Annotated[
         int,
         typer.Option(
@@ -241,6 +251,7 @@ def train_command(
         ("batch-size", batch_size),
         ("hidden", hidden),
         ("race-epochs", race_epochs),
+        ("expert-epochs", expert_epochs),
     ):
         check_number(name, value)
     for name, weight in (("--kind-weight", kind_weight), ("--width-weight", width_weight)):
@@ -287,6 +298,7 @@ def train_command(
         race=race,
         race_epochs=race_epochs,
         average_epochs=average_epochs,
+        expert_epochs=expert_epochs,
         # By default one process per expert the dataset may give, while the cores last; the
         # training takes no more than it has experts (train.worker_count).
         workers=(

@@ -145,10 +145,22 @@ class TrainConfig:
     #: The workers are spawned, so a script that calls :func:`train` with more than 1 needs
     #: the ``if __name__ == "__main__":`` guard that :mod:`multiprocessing` asks for.
     workers: int = 1
+    #: The most epochs each expert trains (early stopping as the main network's); None: as
+    #: many as ``epochs``. An expert fits a third of the cases or fewer, so in its worker it
+    #: can train longer than the main network and still finish first (docs/learning.md).
+    expert_epochs: int | None = None
 
     def check(self) -> None:
         if self.epochs < 1:
             raise ConfigError(f"--epochs: need at least 1, got {self.epochs}")
+        if self.expert_epochs is not None:
+            if self.expert_epochs < 1:
+                raise ConfigError(f"--expert-epochs: need at least 1, got {self.expert_epochs}")
+            if not self.experts:
+                raise ConfigError(
+                    "--expert-epochs: only the experts read it; add --experts, or drop "
+                    "--expert-epochs"
+                )
         if self.patience < 1:
             raise ConfigError(f"--patience: need at least 1, got {self.patience}")
         if self.batch_size < 1:
@@ -557,7 +569,9 @@ def fit_expert(
     of its own), and its own interval: its entry in the checkpoint's experts section and its
     arrays. It needs nothing of the main network, so a worker process can run it
     (antpoint.ml.parallel)."""
-    expert_config = dataclasses.replace(config, kinds=False, experts=False)
+    expert_config = dataclasses.replace(
+        config, kinds=False, experts=False, expert_epochs=None, epochs=expert_epochs(config)
+    )
     expert, _, _, cal = _fit_network(part, expert_config, on_epoch, on_batch)
     stored = expert.predictor()  # the weights and statistics as a checkpoint holds them
     arch = expert.net.arch()
@@ -566,7 +580,9 @@ def fit_expert(
         "subsets": list(part.subsets),
         "hidden": arch["hidden"],
         "layers": arch["layers"],
-        "training": {k: t[k] for k in ("epochs_run", "best_epoch", "best_val_loss", "n_fit")},
+        "training": {
+            k: t[k] for k in ("epochs_max", "epochs_run", "best_epoch", "best_val_loss", "n_fit")
+        },
         "seconds": float(sum(expert.history["seconds"])),
     }
     arrays = dict(Experts.arrays_of(kind, stored.weights, stored.norm))
@@ -579,6 +595,11 @@ def fit_expert(
         entry["calibration"] = header
         arrays.update(own_arrays)
     return entry, arrays
+
+
+def expert_epochs(config: TrainConfig) -> int:
+    """The most epochs an expert trains: ``expert_epochs``, or else ``epochs``."""
+    return config.expert_epochs if config.expert_epochs is not None else config.epochs
 
 
 def _expert_part(data: Dataset, names: Sequence[str]) -> Dataset:
