@@ -19,9 +19,11 @@ from antpoint.cli.app import main  # noqa: E402
 from antpoint.errors import AntpointError, ConfigError  # noqa: E402
 from antpoint.ml.parallel import Lanes, Task, WorkerFailed, balanced  # noqa: E402
 from antpoint.ml.train import (  # noqa: E402
+    RACE_NETWORK,
     TrainConfig,
     auto_workers,
     expert_name,
+    short_name,
     train,
     with_worker_threads,
 )
@@ -88,6 +90,17 @@ def test_each_network_reports_its_progress_under_its_own_name_and_lane(trained_b
     assert {(r.network, r.lane) for r in in_turn} == {("", 0)} | {
         (expert_name(k), 0) for k in GROUPS
     }
+
+
+def test_a_progress_bar_names_its_network_short_enough_for_80_columns():
+    # "expert for outer: epoch 146/150" left the step count cut off at 80 columns.
+    assert [short_name(expert_name(k)) for k in ("inner", "outer", "wear")] == [
+        "inner",
+        "outer",
+        "wear",
+    ]
+    assert short_name(RACE_NETWORK) == "race"
+    assert short_name("") == ""
 
 
 def test_a_worker_killed_mid_training_stops_the_main_network_within_a_few_steps(kind_dataset):

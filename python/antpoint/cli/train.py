@@ -274,6 +274,7 @@ def train_command(
         check_race,
         learns_kinds,
         resolve_device,
+        short_name,
         subsets_argument,
         train,
         worker_count,
@@ -344,12 +345,12 @@ def train_command(
             "stored what a record shows): the model learns the axis error only",
             highlight=False,
         )
-    # One bar per process (lane 0 this one, 1... the workers), for the network it trains now.
-    # The ETA is to the last epoch that network may take: an upper bound when early stopping
-    # ends it sooner ("at most").
+    # One bar per process (lane 0 this one, 1... the workers), for the network it trains now,
+    # named short so that the step count fits 80 columns. The ETA is to the last epoch that
+    # network may take: an upper bound when early stopping ends it sooner ("at most").
     bar = Progress(
         TextColumn("[bold]{task.fields[network]}epoch {task.fields[epoch]}"),
-        BarColumn(bar_width=24),
+        BarColumn(bar_width=None),
         MofNCompleteColumn(),
         TextColumn("steps"),
         TimeElapsedColumn(),
@@ -391,7 +392,7 @@ def train_command(
             task,
             completed=(b.epoch - 1) * b.batches + b.batch,
             epoch=f"{b.epoch}/{b.epochs}",
-            network=label(b.network),
+            network=label(short_name(b.network)),
         )
 
     def stage(line: str) -> None:

@@ -558,6 +558,17 @@ def expert_name(kind: str) -> str:
     return f"expert for {kind}"
 
 
+def short_name(network: str) -> str:
+    """A network's name for a progress bar, where 80 columns leave little room: an expert by
+    its kind, the race network as "race", the main network as ""."""
+    if network == RACE_NETWORK:
+        return "race"
+    for kind in EXPERT_KINDS:
+        if network == expert_name(kind):
+            return kind
+    return network
+
+
 def fit_expert(
     part: Dataset,
     config: TrainConfig,
