@@ -20,7 +20,12 @@ from antpoint.cli.app import main  # noqa: E402
 from antpoint.errors import ModelError  # noqa: E402
 from antpoint.ml.kinds import KIND_HEAD, KINDS, softmax  # noqa: E402
 from antpoint.ml.race import RaceNetwork, race_inputs  # noqa: E402
-from antpoint.ml.race_training import RaceConfig, RaceNet, fit_race_network  # noqa: E402
+from antpoint.ml.race_training import (  # noqa: E402
+    RACE_NETWORK,
+    RaceConfig,
+    RaceNet,
+    fit_race_network,
+)
 
 INNER, OUTER = KINDS.index("inner"), KINDS.index("outer")
 
@@ -96,13 +101,21 @@ def _two_shapes(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarra
 def test_training_learns_two_waveforms_of_the_same_level():
     rng = np.random.default_rng(3)
     torch.set_num_threads(1)
+    epochs: list = []
+    batches: list = []
     weights, record = fit_race_network(_two_shapes(600, rng), _two_shapes(200, rng),
-                                       RaceConfig(epochs=4, seed=0))  # fmt: skip
+                                       RaceConfig(epochs=4, seed=0), epochs.append,
+                                       batches.append)  # fmt: skip
     x, y = _two_shapes(300, rng)
     q = RaceNetwork(weights, (1, 2, 2, 1)).probabilities(x)
     assert (np.argmax(q, axis=1) == y).mean() > 0.95
     assert record["best_epoch"] >= 1 and record["val_accuracy"] > 0.95
     assert record["n_fit"]["inner"] + record["n_fit"]["outer"] == 600
+    # Its progress comes as every network's does, named, with the accuracy it classifies at.
+    assert [r.epoch for r in epochs] == [1, 2, 3, 4]
+    assert {r.network for r in epochs} | {b.network for b in batches} == {RACE_NETWORK}
+    assert epochs[-1].val_accuracy == record["history"]["val_accuracy"][-1]
+    assert batches[-1].batch == batches[-1].batches and batches[-1].epoch == 4
 
 
 @pytest.fixture(scope="module")

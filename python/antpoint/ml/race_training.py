@@ -27,6 +27,7 @@ from antpoint import interrupts
 from antpoint.errors import ConfigError
 from antpoint.ml.kinds import KINDS
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, race_inputs
+from antpoint.ml.reports import BatchReport, EpochReport
 
 
 @dataclass(frozen=True)
@@ -73,23 +74,16 @@ def spall_windows(parts: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, np.nd
     return np.concatenate(xs), np.concatenate(ys)
 
 
-@dataclass(frozen=True)
-class RaceEpoch:
-    epoch: int
-    epochs: int
-    loss: float
-    val_loss: float
-    val_accuracy: float
-    seconds: float
-    is_best: bool
+#: The name the race network's progress reports carry.
+RACE_NETWORK = "race network"
 
 
 def fit_race_network(
     fit: tuple[np.ndarray, np.ndarray],
     val: tuple[np.ndarray, np.ndarray],
     config: RaceConfig,
-    on_epoch: Callable[[RaceEpoch], None] | None = None,
-    on_batch: Callable[[int, int, int, int], None] | None = None,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
 ) -> tuple[dict[str, np.ndarray], dict]:
     """Train on ``fit`` (windows (n, samples, channels), races), keep the best epoch on
     ``val``; return the weights (numpy, by torch name) and the training's record for the
@@ -131,7 +125,7 @@ def fit_race_network(
             interrupts.check()  # a swallowed Ctrl-C stops here (see antpoint.ml.train)
             total += loss.item() * idx.numel()
             if on_batch is not None:
-                on_batch(epoch, config.epochs, b, batches)
+                on_batch(BatchReport(epoch, config.epochs, b, batches, RACE_NETWORK))
         schedule.step()
         net.eval()
         with torch.no_grad():
@@ -147,14 +141,15 @@ def fit_race_network(
         history["val_accuracy"].append(val_acc)
         if on_epoch is not None:
             on_epoch(
-                RaceEpoch(
+                EpochReport(
                     epoch,
                     config.epochs,
                     total / len(yt),
                     val_loss,
-                    val_acc,
                     time.perf_counter() - start,
                     is_best,
+                    RACE_NETWORK,
+                    val_accuracy=val_acc,
                 )
             )
     assert best_state is not None  # the first epoch is always the best so far

@@ -83,7 +83,8 @@ from antpoint.ml.parallel import Lanes, Task, balanced
 from antpoint.ml.predictor import REGRESSION_HEAD
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
 from antpoint.ml.race import EXTENSION as RACE_EXTENSION
-from antpoint.ml.race_training import RaceConfig, RaceEpoch, fit_race_network, spall_windows
+from antpoint.ml.race_training import RACE_NETWORK, RaceConfig, fit_race_network, spall_windows
+from antpoint.ml.reports import BatchReport, EpochReport
 from antpoint.ml.weight_average import WeightAverage, check_horizon
 from antpoint.signal.features import DEFAULT_HOP, FEATURE_SET, feature_names
 
@@ -211,33 +212,6 @@ class TrainConfig:
             value = getattr(self, name)
             if not (value >= 0 and value < float("inf")):
                 raise ConfigError(f"{name}: must be zero or positive, got {value}")
-
-
-@dataclass(frozen=True)
-class EpochReport:
-    """What the progress callback receives after each epoch."""
-
-    epoch: int  # 1-based
-    epochs: int  # the most there may be
-    loss: float  # mean training MSE over the epoch (scaled target)
-    val_loss: float  # validation MSE after the epoch
-    seconds: float
-    best: bool  # a new best validation loss: these weights are kept
-    network: str = ""  # which network: "" for the main one, "expert for wear", ...
-    lane: int = 0  # the process training it: 0 this one, 1... a worker (antpoint.ml.parallel)
-
-
-@dataclass(frozen=True)
-class BatchReport:
-    """What the batch callback receives after each optimiser step (for a progress bar)."""
-
-    epoch: int  # 1-based
-    epochs: int
-    batch: int  # batches done in this epoch
-    batches: int  # batches per epoch
-    network: str = ""  # as in EpochReport
-    lane: int = 0
-    done: bool = False  # the network has finished (a worker's last report of it)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -400,10 +374,6 @@ def _checking(beside: Lanes, on_batch: Callable | None) -> Callable | None:
     return checked
 
 
-#: The name the race network's progress reports carry.
-RACE_NETWORK = "race network"
-
-
 def check_race(data: Dataset, config: TrainConfig, race_data: Sequence[Dataset]) -> None:
     """A ConfigError where the race network cannot learn: no kind labels, or an extra dataset
     of another machine, channels, rate or window."""
@@ -453,25 +423,13 @@ def train_race(
     kind head 98 %), a model with it would read the races worse than without it, so it is left
     out, a line says why, and ``meta["training"]["race"]`` keeps both figures."""
 
-    def epoch_done(r: RaceEpoch) -> None:
-        if on_epoch is not None:
-            on_epoch(
-                EpochReport(
-                    r.epoch, r.epochs, r.loss, r.val_loss, r.seconds, r.is_best, RACE_NETWORK
-                )
-            )
-
-    def batch_done(epoch: int, epochs: int, batch: int, batches: int) -> None:
-        if on_batch is not None:
-            on_batch(BatchReport(epoch, epochs, batch, batches, RACE_NETWORK))
-
     fractions = (config.seed, config.validation_fraction, config.calibration_fraction)
     fits = [fit, *(_pooled(extra, "fit", *fractions, config.rule) for extra in race_data)]
     vals = [val, *(_pooled(extra, "val", *fractions, config.rule) for extra in race_data)]
     val_windows, val_races = spall_windows(vals)
     race_config = RaceConfig(epochs=config.race_epochs, seed=config.seed)
     weights, record = fit_race_network(
-        spall_windows(fits), (val_windows, val_races), race_config, epoch_done, batch_done
+        spall_windows(fits), (val_windows, val_races), race_config, on_epoch, on_batch
     )
     kind_head = _kind_head_race_accuracy(model, val_windows, val_races)
     record["val_accuracy_kind_head"] = kind_head
