@@ -199,17 +199,19 @@ def test_a_swallowed_ctrl_c_stops_a_training_in_the_step_it_arrived_in(
 
     racing: list[bool] = []
     if network == "race":  # its own loop, after the main network's
-        real_train_race = training.train_race
+        real_fit_race = training.fit_race
 
-        def train_race(*args, **kwargs):
+        def fit_race(*args, **kwargs):
             racing.append(True)
-            return real_train_race(*args, **kwargs)
+            return real_fit_race(*args, **kwargs)
 
-        monkeypatch.setattr(training, "train_race", train_race)
+        monkeypatch.setattr(training, "fit_race", fit_race)
     steps = _swallow_ctrl_c_in_a_step(monkeypatch, lambda: network == "main" or bool(racing))
     out = tmp_path / "m.pt"
     args = ["train", "--dataset", str(kind_dataset), "--out", str(out), "--epochs", "30",
-            "--patience", "30", "--threads", "1"] + ["--race"] * (network == "race")  # fmt: skip
+            "--patience", "30", "--threads", "1"]  # fmt: skip
+    if network == "race":  # in this process: a worker would not run the patched code
+        args += ["--race", "--workers", "1"]
     assert main(args) == 130
     assert capsys.readouterr().err.strip().splitlines()[-1] == "interrupted"
     assert steps == [1]  # no step after the one the signal arrived in

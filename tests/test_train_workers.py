@@ -56,6 +56,38 @@ def trained_both_ways(kind_dataset):
     return runs
 
 
+@pytest.fixture(scope="module")
+def race_both_ways(tmp_path_factory):
+    """{(experts, workers): (model, stage lines)}: a race network, alone and with the experts,
+    trained in turn and beside the main network (the kind dataset made four times larger, so
+    that the race network has windows enough to be attached)."""
+    from antpoint.ml.data import load_dataset
+    from ml_fixtures import write_kind_dataset
+
+    where = tmp_path_factory.mktemp("race-workers")
+    data = load_dataset(write_kind_dataset(where / "kinds600.h5", n=600))
+    runs = {}
+    for experts, workers in ((False, 1), (False, 2), (True, 1), (True, 3)):
+        stages: list[str] = []
+        config = TrainConfig(epochs=2, patience=2, seed=0, threads=1, race=True, race_epochs=10,
+                             experts=experts, workers=workers)  # fmt: skip
+        runs[experts, workers] = (train(data, config, on_stage=stages.append), stages)
+    return runs
+
+
+@pytest.mark.parametrize("experts", [False, True], ids=["alone", "with-the-experts"])
+def test_a_race_network_trained_beside_the_main_network_is_the_one_trained_in_turn(
+    race_both_ways, experts, bench
+):
+    in_turn, _ = race_both_ways[experts, 1]
+    beside, stages = race_both_ways[experts, 3 if experts else 2]
+    assert in_turn.meta["training"]["race"]["attached"]
+    assert bench.same_model(in_turn, beside)
+    assert RACE_NETWORK in stages[0] and "beside the main network" in stages[0]
+    done = [line for line in stages if line.startswith(f"{RACE_NETWORK}: done")]
+    assert len(done) == 1 and "10 epochs" in done[0] and "validation accuracy" in done[0]
+
+
 @pytest.mark.parametrize("workers", [2, 4])
 def test_experts_trained_beside_the_main_network_are_those_trained_in_turn(
     trained_both_ways, workers, bench
@@ -153,9 +185,10 @@ def test_the_workers_share_out_the_cores_unless_threads_are_given(monkeypatch):
     assert with_worker_threads(TrainConfig(experts=True), GROUPS).threads is None  # in turn
 
 
-def test_workers_without_experts_are_refused_in_one_line(kind_dataset, tmp_path, capsys):
-    with pytest.raises(ConfigError, match="only the experts train beside"):
+def test_workers_without_experts_or_race_are_refused_in_one_line(kind_dataset, tmp_path, capsys):
+    with pytest.raises(ConfigError, match="only the experts and the race network train beside"):
         TrainConfig(workers=2).check()
+    TrainConfig(workers=2, race=True).check()  # the race network alone can train beside
     code = main(["train", "--dataset", str(kind_dataset), "--out", str(tmp_path / "m.pt"),
                  "--workers", "2"])  # fmt: skip
     err = capsys.readouterr().err
@@ -227,6 +260,16 @@ def test_a_worker_that_cannot_start_is_one_line_not_a_hang(tmp_path):
         pytest.fail("the parent hung on a worker that never started")
     assert run.returncode == 1
     assert "WorkerFailed: the worker process training big ended with status 1" in run.stderr
+
+
+def test_a_task_that_cannot_be_sent_is_the_error_not_a_dead_worker(capfd):
+    # A bug (an argument that cannot be pickled) says what failed; the worker, left without
+    # tasks, ends without a traceback of its own.
+    lanes = Lanes(worker_tasks.squares, [[Task("unsendable", (lambda: 3,))]])
+    with pytest.raises(RuntimeError, match="sending unsendable to its worker process failed"):
+        with lanes:
+            lanes.results()
+    assert "Traceback" not in capfd.readouterr().err
 
 
 def test_leaving_the_block_ends_the_workers_at_once():

@@ -131,9 +131,10 @@ def train_command(
         int | None,
         typer.Option(
             "--workers",
-            help="Processes that train at once: with --experts the experts train in workers "
-            "beside the main network, to the same weights (default: one per network, as "
-            "many as the cores allow with --threads each; 1 without --experts).",
+            help="Processes that train at once: with --experts or --race the experts and the "
+            "race network train in workers beside the main network, to the same weights "
+            "(default: one per network, as many as the cores allow with --threads each; 1 "
+            "without --experts or --race).",
             show_default=False,
         ),
     ] = None,
@@ -300,12 +301,13 @@ def train_command(
         race_epochs=race_epochs,
         average_epochs=average_epochs,
         expert_epochs=expert_epochs,
-        # By default one process per expert the dataset may give, while the cores last; the
-        # training takes no more than it has experts (train.worker_count).
+        # By default one process per network that can train beside the main one (each expert
+        # the dataset may give, the race network), while the cores last; the training takes
+        # no more than it has such networks (train.worker_count).
         workers=(
             workers
             if workers is not None
-            else auto_workers(threads, len(EXPERT_KINDS) if experts else 0)
+            else auto_workers(threads, (len(EXPERT_KINDS) if experts else 0) + int(race))
         ),
     )
     config.check()
@@ -314,19 +316,27 @@ def train_command(
     console = Console()
     progress = Console(stderr=True)
     # The workers at most (the experts are not known before the dataset is), for the memory.
+    # A race network in a worker holds its spall windows there too, and they are cut in this
+    # process before it starts: at most one more copy of each dataset's signals.
     beside = config.workers - 1
+    race_copy = 1.0 if race and beside else 0.0
     data = load_datasets(
         dataset,
         subsets_argument(subset),
         channels=channel or None,
-        copies=TRAINING_COPIES + (WORKER_COPIES if beside else 0.0),
+        copies=TRAINING_COPIES + (WORKER_COPIES if beside else 0.0) + race_copy,
         extra_bytes=beside * WORKER_BYTES,
     )
     source = " + ".join(data.paths)
     groups = check_experts(data, config)  # before any progress line: a refusal is one line
-    processes = 1 + worker_count(config, groups)
+    processes = 1 + worker_count(config, groups, race)
     race_data = [
-        load_datasets([f], subsets_argument(subset), channels=data.channels, copies=TRAINING_COPIES)
+        load_datasets(
+            [f],
+            subsets_argument(subset),
+            channels=data.channels,
+            copies=TRAINING_COPIES + race_copy,
+        )
         for f in race_files
     ]
     check_race(data, config, race_data)

@@ -54,10 +54,12 @@ STOP_SECONDS = 5.0
 
 @dataclass(frozen=True)
 class Task:
-    """One network to train in a worker: ``fn(*args, on_epoch=..., on_batch=...)``."""
+    """One network to train in a worker: ``fn(*args, on_epoch=..., on_batch=...)``, with the
+    task's own ``fn`` or else the one its :class:`Lanes` runs."""
 
     name: str  # the network's name, as its progress reports carry it
     args: tuple
+    fn: Callable[..., Any] | None = None
 
 
 class WorkerFailed(AntpointError):
@@ -110,12 +112,16 @@ def _work(fn: Callable[..., Any], lane: int, tasks_in: Any, out: Any) -> None:
     """A worker's whole life: its tasks read from ``tasks_in``, each run in turn, its reports
     and result put on ``out``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C for both
-    tasks = tasks_in.recv()
+    try:
+        tasks = tasks_in.recv()
+    except EOFError:  # the parent could not send them, and says why
+        raise SystemExit(1) from None
     tasks_in.close()
     for task in tasks:
         relay = _Relay(out, task.name, lane)
+        run = task.fn or fn
         try:
-            result = fn(*task.args, on_epoch=relay.on_epoch, on_batch=relay.on_batch)
+            result = run(*task.args, on_epoch=relay.on_epoch, on_batch=relay.on_batch)
         except MemoryError:
             out.put(("error", task.name, None))
             return
@@ -124,16 +130,6 @@ def _work(fn: Callable[..., Any], lane: int, tasks_in: Any, out: Any) -> None:
             return
         relay.finished()
         out.put(("result", task.name, result))
-
-
-def _send(writer: Any, tasks: list[Task]) -> None:
-    """The tasks to a worker; a worker that has died already is noticed by its exit status."""
-    try:
-        writer.send(tasks)
-    except OSError:
-        pass
-    finally:
-        writer.close()
 
 
 class Lanes:
@@ -201,7 +197,7 @@ class Lanes:
         # once the worker has started: in the start's own pipe, a worker that failed before it
         # read them (its interpreter starting, say) would block the parent for good.
         for writer, tasks in zip(pipes, self._lanes, strict=True):
-            threading.Thread(target=_send, args=(writer, tasks), daemon=True).start()
+            threading.Thread(target=self._send, args=(writer, tasks), daemon=True).start()
         self._thread.start()
         return self
 
@@ -238,10 +234,31 @@ class Lanes:
         self.check()
         return dict(self._results)
 
+    def result(self, name: str) -> Any:
+        """One task's result, once it is done (the others may still run); WorkerFailed if a
+        worker failed first."""
+        while name not in self._results and not self._done.wait(0.2):
+            interrupts.check()  # a Ctrl-C that a C extension swallowed
+        self.check()
+        return self._results[name]
+
     def check(self) -> None:
         """Raise the failure of a worker, if one has failed (without waiting)."""
         if self._error is not None:
             raise self._error
+
+    def _send(self, writer: Any, tasks: list[Task]) -> None:
+        """The tasks to a worker. A worker that has died already is noticed by its exit
+        status; tasks that cannot be pickled (a bug) are the error the caller sees."""
+        try:
+            writer.send(tasks)
+        except OSError:
+            pass
+        except Exception as exc:
+            self._error = RuntimeError(f"sending {', '.join(t.name for t in tasks)} to its "
+                                       f"worker process failed: {exc!r}")  # fmt: skip
+        finally:
+            writer.close()
 
     def _drain(self) -> None:
         expected = set(self.names)
@@ -278,6 +295,8 @@ class Lanes:
             self._done.set()
 
     def _check_alive(self, expected: set[str]) -> None:
+        if self._error is not None:  # the tasks could not be sent: that, not the exit, is why
+            return
         for process in self._processes:
             if process.exitcode not in (None, 0):
                 missing = sorted(expected - set(self._results))

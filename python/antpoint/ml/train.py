@@ -141,8 +141,9 @@ class TrainConfig:
     #: Validate and keep an exponential moving average of the weights over about this many
     #: epochs instead of the weights themselves (antpoint.ml.weight_average); 0: off.
     average_epochs: float = 0.0
-    #: Processes that train networks at once: with ``experts``, up to one per expert trains
-    #: in a worker beside the main network (antpoint.ml.parallel); the weights are the same.
+    #: Processes that train networks at once: with ``experts`` or ``race``, up to one per
+    #: expert and one for the race network train in workers beside the main network
+    #: (antpoint.ml.parallel); the weights are the same.
     #: The workers are spawned, so a script that calls :func:`train` with more than 1 needs
     #: the ``if __name__ == "__main__":`` guard that :mod:`multiprocessing` asks for.
     workers: int = 1
@@ -200,10 +201,10 @@ class TrainConfig:
         check_horizon(self.average_epochs)
         check_threads(self.threads)
         check_threads(self.workers, "--workers")
-        if self.workers > 1 and not self.experts:
+        if self.workers > 1 and not (self.experts or self.race):
             raise ConfigError(
-                f"--workers {self.workers}: only the experts train beside the main network; "
-                "add --experts, or drop --workers"
+                f"--workers {self.workers}: only the experts and the race network train beside "
+                "the main network; add --experts or --race, or drop --workers"
             )
         check_number("seed", self.seed)
         if self.device not in DEVICES:
@@ -332,19 +333,27 @@ def train(
     config.check()
     groups = check_experts(data, config)
     check_race(data, config, race_data)
+    race = race_windows(data, config, race_data) if config.race else None
     config = with_worker_threads(config, groups)
-    lanes = expert_lanes(data, config, groups)
-    with Lanes(fit_expert, lanes, on_epoch, on_batch, on_stage, describe=_expert_done) as beside:
+    lanes = worker_lanes(data, config, groups, race)
+    with Lanes(fit_expert, lanes, on_epoch, on_batch, on_stage, describe=_done_line) as beside:
         if beside.names and on_stage is not None:
             on_stage(
                 f"{', '.join(beside.names)}: training in {len(lanes)} worker "
                 f"process{'es' * (len(lanes) > 1)} beside the main network"
             )
         model, fit, val, cal = _fit_network(data, config, on_epoch, _checking(beside, on_batch))
-        if config.race:
-            if on_stage is not None:
-                on_stage("race network (inner against outer, from the raw window)")
-            train_race(model, config, fit, val, race_data, on_epoch, on_batch, on_stage)
+        if race is not None:
+            if RACE_NETWORK in beside.names:
+                if not beside.finished and on_stage is not None:
+                    on_stage("main network done; waiting for the race network")
+                fitted_race = beside.result(RACE_NETWORK)
+            else:
+                if on_stage is not None:
+                    on_stage("race network (inner against outer, from the raw window)")
+                fitted_race = fit_race(*race, config, on_epoch, on_batch)
+            attach_race(model, fitted_race, race[1], race_data, on_stage)
+            del race
         # Calibrated intervals and the out-of-distribution detector (issue 13), on parts the
         # network never fitted.
         held_out = np.concatenate([val["x"], cal["x"]])
@@ -404,34 +413,52 @@ def _sha(data: Dataset) -> object:
     return (data.machine or {}).get("config_sha256")
 
 
-def train_race(
-    model: TrainedModel,
+def race_windows(
+    data: Dataset, config: TrainConfig, race_data: Sequence[Dataset] = ()
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """The spall windows the race network learns from and is early-stopped on, with their
+    races (antpoint.ml.race_training.spall_windows): those of the fit and validation parts of
+    ``data`` (the main network's own parts, the same seed and rule) and of the extra datasets."""
+    fractions = (config.seed, config.validation_fraction, config.calibration_fraction)
+    sources = [data, *race_data]
+    fits = [_pooled(d, "fit", *fractions, config.rule) for d in sources]
+    vals = [_pooled(d, "val", *fractions, config.rule) for d in sources]
+    return spall_windows(fits), spall_windows(vals)
+
+
+def fit_race(
+    fit: tuple[np.ndarray, np.ndarray],
+    val: tuple[np.ndarray, np.ndarray],
     config: TrainConfig,
-    fit: dict[str, np.ndarray],
-    val: dict[str, np.ndarray],
-    race_data: Sequence[Dataset] = (),
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
+) -> tuple[dict[str, np.ndarray], dict]:
+    """The race network trained on the spall windows ``fit``, early-stopped on ``val``
+    (:func:`race_windows`): its weights and record. It needs nothing of the main network, so
+    a worker process can run it (antpoint.ml.parallel)."""
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    race_config = RaceConfig(epochs=config.race_epochs, seed=config.seed)
+    return fit_race_network(fit, val, race_config, on_epoch, on_batch)
+
+
+def attach_race(
+    model: TrainedModel,
+    fitted: tuple[dict[str, np.ndarray], dict],
+    val: tuple[np.ndarray, np.ndarray],
+    race_data: Sequence[Dataset] = (),
     on_stage: Callable[[str], None] | None = None,
 ) -> bool:
-    """Train the race network on the spall windows of the model's fit part and of the extra
-    datasets' (early-stopped on the validation parts) and attach it to ``model``
-    (antpoint.ml.race), if it reads the races of the validation part better than the kind
-    head does; return whether it was attached.
+    """Attach the race network ``fitted`` (:func:`fit_race`) to ``model`` (antpoint.ml.race)
+    if it reads the races of the validation spall windows ``val`` better than the kind head
+    does; return whether it was attached.
 
     Where it does not (too few spall windows: on one draw of ``paper`` it reads 93.8 %, the
     kind head 98 %), a model with it would read the races worse than without it, so it is left
     out, a line says why, and ``meta["training"]["race"]`` keeps both figures."""
-
-    fractions = (config.seed, config.validation_fraction, config.calibration_fraction)
-    fits = [fit, *(_pooled(extra, "fit", *fractions, config.rule) for extra in race_data)]
-    vals = [val, *(_pooled(extra, "val", *fractions, config.rule) for extra in race_data)]
-    val_windows, val_races = spall_windows(vals)
-    race_config = RaceConfig(epochs=config.race_epochs, seed=config.seed)
-    weights, record = fit_race_network(
-        spall_windows(fits), (val_windows, val_races), race_config, on_epoch, on_batch
-    )
-    kind_head = _kind_head_race_accuracy(model, val_windows, val_races)
+    weights, record = fitted
+    record = dict(record)
+    kind_head = _kind_head_race_accuracy(model, *val)
     record["val_accuracy_kind_head"] = kind_head
     model.meta.setdefault("training", {})["race"] = {
         "attached": record["val_accuracy"] > kind_head,
@@ -616,28 +643,50 @@ def train_experts(
     model.extensions[EXPERTS_EXTENSION] = section
 
 
-def auto_workers(threads: int | None, experts: int) -> int:
+def auto_workers(threads: int | None, beside: int) -> int:
     """``--workers`` by default: one process per network where the cores allow it (each with
-    ``threads`` threads, or one), the main network and its ``experts``; 1 without experts."""
-    if experts < 1:
+    ``threads`` threads, or one), the main network and the ``beside`` networks that can train
+    in a worker (the experts, the race network); 1 without them."""
+    if beside < 1:
         return 1
     cores = os.cpu_count() or 1
-    return max(1, min(1 + experts, cores // (threads or 1)))
+    return max(1, min(1 + beside, cores // (threads or 1)))
 
 
-def expert_lanes(data: Dataset, config: TrainConfig, groups: dict[str, list[str]]) -> list:
-    """The experts that train in worker processes (``config.workers`` - 1 of them, no more
-    than there are experts), split so that each worker fits about as many cases."""
-    if worker_count(config, groups) == 0:
+def worker_lanes(
+    data: Dataset,
+    config: TrainConfig,
+    groups: dict[str, list[str]],
+    race: tuple | None = None,
+) -> list[list[Task]]:
+    """The networks that train in worker processes beside the main one: the experts, and the
+    race network given its windows (:func:`race_windows`); ``config.workers`` - 1 lanes at
+    most, split so that each lane has about as much to fit. An expert weighs its fit cases
+    over its epochs; the race network its fit windows over its own (a rough match: its step
+    reads a raw window, an expert's the features of one)."""
+    if worker_count(config, groups, race is not None) == 0:
         return []
-    sizes = {kind: sum(data.subsets[n].train.size for n in names) for kind, names in groups.items()}
-    return [
-        [Task(expert_name(k), (_expert_part(data, groups[k]), config, k)) for k in kinds]
-        for kinds in balanced(sizes, config.workers - 1)
-    ]
+    tasks: dict[str, Task] = {}
+    sizes: dict[str, int] = {}
+    for kind, names in groups.items():
+        name = expert_name(kind)
+        tasks[name] = Task(name, (_expert_part(data, names), config, kind))
+        sizes[name] = sum(data.subsets[n].train.size for n in names) * expert_epochs(config)
+    if race is not None:
+        tasks[RACE_NETWORK] = Task(RACE_NETWORK, (*race, config), fn=fit_race)
+        sizes[RACE_NETWORK] = len(race[0][1]) * config.race_epochs
+    return [[tasks[n] for n in names] for names in balanced(sizes, config.workers - 1)]
 
 
-def _expert_done(name: str, fitted: tuple[dict, dict]) -> str:
+def _done_line(name: str, fitted: tuple) -> str:
+    """The line that says a network in a worker has finished."""
+    if name == RACE_NETWORK:
+        record = fitted[1]
+        return (
+            f"{name}: done, {record['epochs']} epochs (best {record['best_epoch']}, "
+            f"validation accuracy {100 * record['val_accuracy']:.2f} %) in "
+            f"{record['seconds']:.0f} s"
+        )
     t, seconds = fitted[0]["training"], fitted[0]["seconds"]
     return (
         f"{name} ({', '.join(fitted[0]['subsets'])}): done, {t['epochs_run']} epochs "
@@ -645,16 +694,18 @@ def _expert_done(name: str, fitted: tuple[dict, dict]) -> str:
     )
 
 
-def worker_count(config: TrainConfig, groups: dict[str, list[str]]) -> int:
-    """How many worker processes train experts beside the main network."""
-    return min(config.workers - 1, len(groups)) if groups else 0
+def worker_count(config: TrainConfig, groups: dict[str, list[str]], race: bool = False) -> int:
+    """How many worker processes train networks (the experts, the race network) beside the
+    main one."""
+    networks = len(groups) + int(race)
+    return min(config.workers - 1, networks) if networks else 0
 
 
 def with_worker_threads(config: TrainConfig, groups: dict[str, list[str]]) -> TrainConfig:
     """``config`` with the torch threads of each process set, where workers train beside it
     and no ``threads`` were given: the cores shared out, so that the processes do not fight
     over them."""
-    workers = worker_count(config, groups)
+    workers = worker_count(config, groups, config.race)
     if workers == 0 or config.threads is not None:
         return config
     cores = os.cpu_count() or 1
