@@ -276,3 +276,21 @@ def test_a_race_network_that_reads_worse_than_the_kind_head_is_left_out(kind_dat
     assert model.race is None and "race" not in model.extensions
     assert not any(k.startswith("race/") for k in model.arrays)
     assert any(line.startswith("race network left out") for line in lines)
+
+
+def test_each_epoch_is_one_line_of_the_log_at_80_columns(
+    kind_dataset, tmp_path, capsys, monkeypatch
+):
+    # The race network's lines, the longest (with the validation accuracy), are not wrapped.
+    monkeypatch.setenv("COLUMNS", "80")
+    out = tmp_path / "m.pt"
+    args = ["train", "--dataset", str(kind_dataset), "--out", str(out), "--epochs", "2",
+            "--race", "--race-epochs", "2", "--threads", "1", "--workers", "1"]  # fmt: skip
+    assert main(args) == 0
+    lines = capsys.readouterr().err.splitlines()
+    race = [line for line in lines if line.startswith(f"{RACE_NETWORK}: epoch")]
+    assert len(race) == 2
+    for line in race:
+        assert len(line) > 80 and "val_accuracy" in line, line
+        assert line.endswith((" s", "*best")), line
+    assert len([line for line in lines if line.startswith("epoch ")]) == 2

@@ -377,10 +377,12 @@ def train_command(
     def show(r: EpochReport) -> None:
         mark = " [green]*best[/]" if r.best else ""
         accuracy = "" if r.val_accuracy is None else f"  val_accuracy {100 * r.val_accuracy:.2f} %"
+        # One line an epoch, whatever the width: a log read later, or grepped.
         bar.console.print(
             f"{label(r.network)}epoch {r.epoch:>3}/{r.epochs}  loss {r.loss:.3e}  "
             f"val_loss {r.val_loss:.3e}{accuracy}  {r.seconds:6.2f} s{mark}",
             highlight=False,
+            soft_wrap=True,
         )
 
     def step(b: BatchReport) -> None:
