@@ -384,6 +384,11 @@ def main() -> None:
         default=None,
         help="the most epochs of each expert (train --expert-epochs; default: --epochs)",
     )
+    ap.add_argument(
+        "--wear-expert-healthy",
+        action="store_true",
+        help="the wear expert learns the healthy subset too (train --wear-expert-healthy)",
+    )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -443,6 +448,8 @@ def main() -> None:
             options["average_epochs"] = args.average_epochs
         if args.expert_epochs and options.get("experts"):
             options["expert_epochs"] = args.expert_epochs
+        if args.wear_expert_healthy and options.get("experts"):
+            options["wear_expert_healthy"] = True
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         tag += f"_draws-{args.draws}" if args.draws > 1 else ""
         tag += f"_seed-{args.train_seed}" if args.train_seed else ""

@@ -151,6 +151,9 @@ class TrainConfig:
     #: many as ``epochs``. An expert fits a third of the cases or fewer, so in its worker it
     #: can train longer than the main network and still finish first (docs/learning.md).
     expert_epochs: int | None = None
+    #: The wear expert also learns the healthy subsets built as zero wear (antpoint.ml.experts:
+    #: a healthy window the kind head reads as wear then meets an expert that knows health).
+    wear_expert_healthy: bool = False
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -514,7 +517,7 @@ def check_experts(data: Dataset, config: TrainConfig) -> dict[str, list[str]]:
             "kind head learns from (built before antpoint stored them): rebuild it, or drop "
             "--experts"
         )
-    groups = expert_subsets(data, config.rule)
+    groups = expert_subsets(data, config.rule, config.wear_expert_healthy)
     if not groups:
         raise ConfigError(
             "--experts: no subset of the dataset shows a fault (inner, outer or wear) to train "
@@ -523,18 +526,26 @@ def check_experts(data: Dataset, config: TrainConfig) -> dict[str, list[str]]:
     return groups
 
 
-def expert_subsets(data: Dataset, rule: KindRule | None) -> dict[str, list[str]]:
+def expert_subsets(
+    data: Dataset, rule: KindRule | None, healthy_to_wear: bool = False
+) -> dict[str, list[str]]:
     """Fault kind -> the subsets an expert for it learns from: those built with that kind in
-    which some case shows it (a healthy subset built as zero wear shows none, and is left to
-    the pooled network)."""
+    which some case shows it. A healthy subset built as zero wear shows none, and is left to
+    the pooled network; with ``healthy_to_wear`` the wear expert learns it too, after its
+    own subsets (the healthy end of wear, under every condition the dataset draws)."""
     groups: dict[str, list[str]] = {}
     if rule is None:
         return groups
+    healthy = []
     for name, sub in data.subsets.items():
         if sub.fault_kind not in EXPERT_KINDS:
             continue
         if shows_its_kind(sub.fault_kind, sub.all_labels, rule):
             groups.setdefault(sub.fault_kind, []).append(name)
+        elif sub.fault_kind == "wear":
+            healthy.append(name)
+    if healthy_to_wear and "wear" in groups:
+        groups["wear"] += healthy
     return groups
 
 
