@@ -397,6 +397,22 @@ def test_a_healthy_subset_built_as_zero_wear_gets_no_expert(kind_dataset):
     )
     data = dataclasses.replace(data, subsets={**data.subsets, "S0": healthy})
     assert expert_subsets(data, KindRule()) == {"inner": ["S1"], "outer": ["S2"], "wear": ["S3"]}
+    # Asked to, the wear expert learns it too (after its own subsets); no other expert does.
+    assert expert_subsets(data, KindRule(), healthy_to_wear=True) == {
+        "inner": ["S1"],
+        "outer": ["S2"],
+        "wear": ["S3", "S0"],
+    }
+
+
+def test_the_wear_expert_learns_health_only_with_the_experts(capsys, tmp_path, kind_dataset):
+    out = tmp_path / "e.pt"
+    args = ["train", "--dataset", str(kind_dataset), "--out", str(out), "--epochs", "1",
+            "--wear-expert-healthy"]  # fmt: skip
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--wear-expert-healthy: only the experts read it" in err
+    assert not out.exists()
 
 
 def test_experts_need_the_kind_head(kind_dataset):

@@ -110,6 +110,15 @@ def train_command(
             show_default=False,
         ),
     ] = None,
+    wear_expert_healthy: Annotated[
+        bool,
+        typer.Option(
+            "--wear-expert-healthy",
+            help="With --experts: the wear expert also learns the healthy subsets built as "
+            "zero wear (S0 of paper-robust), so that a healthy window read as wear meets an "
+            "expert that has seen health (docs/learning.md).",
+        ),
+    ] = False,
     seed: Annotated[
         int,
         typer.Option(
@@ -301,6 +310,7 @@ def train_command(
         race_epochs=race_epochs,
         average_epochs=average_epochs,
         expert_epochs=expert_epochs,
+        wear_expert_healthy=wear_expert_healthy,
         # By default one process per network that can train beside the main one (each expert
         # the dataset may give, the race network), while the cores last; the training takes
         # no more than it has such networks (train.worker_count).

@@ -166,6 +166,11 @@ class TrainConfig:
                     "--expert-epochs: only the experts read it; add --experts, or drop "
                     "--expert-epochs"
                 )
+        if self.wear_expert_healthy and not self.experts:
+            raise ConfigError(
+                "--wear-expert-healthy: only the experts read it; add --experts, or drop "
+                "--wear-expert-healthy"
+            )
         if self.patience < 1:
             raise ConfigError(f"--patience: need at least 1, got {self.patience}")
         if self.batch_size < 1:
