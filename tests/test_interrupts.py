@@ -18,6 +18,17 @@ from antpoint.cli.app import main
 FAST = ["simulate", "--duration", "0.01", "--settle", "0.005"]
 
 
+def _signal_this_process(signum: int, swallow: bool) -> None:
+    """Send ``signum`` to this process and let its handler run; with ``swallow``, catch the
+    KeyboardInterrupt there and carry on, as a library might."""
+    try:
+        os.kill(os.getpid(), signum)
+        time.sleep(0.05)  # the handler runs here
+    except KeyboardInterrupt:
+        if not swallow:
+            raise
+
+
 def _signal_during_the_write(monkeypatch, signum: int, swallow: bool = False) -> None:
     """Send ``signum`` to this process while the simulation file is being written; with
     ``swallow``, the write catches the exception and carries on (as a library might)."""
@@ -25,12 +36,7 @@ def _signal_during_the_write(monkeypatch, signum: int, swallow: bool = False) ->
 
     def create_dataset(self, name, *args, **kwargs):
         if name == "displacement":
-            try:
-                os.kill(os.getpid(), signum)
-                time.sleep(0.05)  # the handler runs here
-            except KeyboardInterrupt:
-                if not swallow:
-                    raise
+            _signal_this_process(signum, swallow)
         return real(self, name, *args, **kwargs)
 
     monkeypatch.setattr(h5py.Group, "create_dataset", create_dataset)
@@ -178,11 +184,7 @@ def _swallow_ctrl_c_in_a_step(monkeypatch, armed) -> list[int]:
         if armed():
             steps.append(len(steps) + 1)
             if len(steps) == 1:
-                try:
-                    os.kill(os.getpid(), signal.SIGINT)
-                    time.sleep(0.05)  # the handler runs here
-                except KeyboardInterrupt:
-                    pass
+                _signal_this_process(signal.SIGINT, swallow=True)
         return real(self, *args, **kwargs)
 
     monkeypatch.setattr(torch.Tensor, "backward", backward)
@@ -225,12 +227,8 @@ def test_a_swallowed_ctrl_c_stops_the_wait_for_the_workers():
     from antpoint.ml.parallel import Lanes, Task
 
     with interrupts.handling_signals():
-        with Lanes(worker_tasks.sleeps, [[Task("sleeper", (20.0,))]]) as lanes:
-            try:
-                os.kill(os.getpid(), signal.SIGINT)
-                time.sleep(0.05)
-            except KeyboardInterrupt:
-                pass
+        with Lanes([[Task("sleeper", worker_tasks.sleeps, (20.0,))]]) as lanes:
+            _signal_this_process(signal.SIGINT, swallow=True)
             waited = time.monotonic()
             with pytest.raises(KeyboardInterrupt):
                 lanes.results()

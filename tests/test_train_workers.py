@@ -198,9 +198,10 @@ def test_workers_without_experts_or_race_are_refused_in_one_line(kind_dataset, t
 
 def test_lanes_hand_back_every_result_by_name_and_relay_the_reports():
     epochs, stages = [], []
-    tasks = [[Task("three", (3,)), Task("two", (2,))], [Task("four", (4,))]]
+    squares = worker_tasks.squares
+    tasks = [[Task("three", squares, (3,)), Task("two", squares, (2,))],
+             [Task("four", squares, (4,))]]  # fmt: skip
     lanes = Lanes(
-        worker_tasks.squares,
         tasks,
         on_epoch=epochs.append,
         on_stage=stages.append,
@@ -219,7 +220,7 @@ def test_lanes_hand_back_every_result_by_name_and_relay_the_reports():
 
 def test_a_worker_that_raises_hands_back_its_traceback():
     # A bug in what the worker runs: the whole traceback, as it would be without workers.
-    with Lanes(worker_tasks.fails, [[Task("the planted one", ())]]) as lanes:
+    with Lanes([[Task("the planted one", worker_tasks.fails, ())]]) as lanes:
         with pytest.raises(RuntimeError, match="(?s)the planted one failed.*ValueError: planted"):
             lanes.results()
 
@@ -227,7 +228,7 @@ def test_a_worker_that_raises_hands_back_its_traceback():
 def test_a_worker_that_dies_without_a_word_is_noticed_in_one_line():
     # Killed from outside (for memory, say): the machine's doing, an AntpointError, one line.
     ended = "^the worker process training doomed ended with status 3"
-    with Lanes(worker_tasks.dies, [[Task("doomed", ())]]) as lanes:
+    with Lanes([[Task("doomed", worker_tasks.dies, ())]]) as lanes:
         with pytest.raises(WorkerFailed, match=ended) as caught:
             lanes.results()
     assert isinstance(caught.value, AntpointError) and "\n" not in str(caught.value)
@@ -235,7 +236,7 @@ def test_a_worker_that_dies_without_a_word_is_noticed_in_one_line():
 
 def test_a_task_of_many_megabytes_reaches_its_worker_whole():
     blob = bytes(range(256)) * 40_000  # 10 MB, far more than a pipe holds at once
-    with Lanes(worker_tasks.length, [[Task("big", (blob,))]]) as lanes:
+    with Lanes([[Task("big", worker_tasks.length, (blob,))]]) as lanes:
         assert lanes.results() == {"big": len(blob)}
 
 
@@ -249,7 +250,7 @@ def test_a_worker_that_cannot_start_is_one_line_not_a_hang(tmp_path):
         f"sys.path.insert(0, {str(Path(worker_tasks.__file__).parent)!r})\n"
         "import worker_tasks\n"
         "from antpoint.ml.parallel import Lanes, Task\n"
-        "with Lanes(worker_tasks.length, [[Task('big', (b'x' * 10_000_000,))]]) as lanes:\n"
+        "with Lanes([[Task('big', worker_tasks.length, (b'x' * 10_000_000,))]]) as lanes:\n"
         "    lanes.results()\n"
     )
     try:
@@ -265,7 +266,7 @@ def test_a_worker_that_cannot_start_is_one_line_not_a_hang(tmp_path):
 def test_a_task_that_cannot_be_sent_is_the_error_not_a_dead_worker(capfd):
     # A bug (an argument that cannot be pickled) says what failed; the worker, left without
     # tasks, ends without a traceback of its own.
-    lanes = Lanes(worker_tasks.squares, [[Task("unsendable", (lambda: 3,))]])
+    lanes = Lanes([[Task("unsendable", worker_tasks.squares, (lambda: 3,))]])
     with pytest.raises(RuntimeError, match="sending unsendable to its worker process failed"):
         with lanes:
             lanes.results()
@@ -274,7 +275,7 @@ def test_a_task_that_cannot_be_sent_is_the_error_not_a_dead_worker(capfd):
 
 def test_leaving_the_block_ends_the_workers_at_once():
     started: list = []
-    lanes = Lanes(worker_tasks.sleeps, [[Task("sleeper", (600.0,))]], on_epoch=started.append)
+    lanes = Lanes([[Task("sleeper", worker_tasks.sleeps, (600.0,))]], on_epoch=started.append)
     with pytest.raises(RuntimeError, match="the caller's own failure"):
         with lanes:
             pids = lanes.pids

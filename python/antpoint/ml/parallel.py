@@ -11,7 +11,7 @@ train while the main network does, instead of after it.
 after the other, and hands their progress back to the caller's callbacks from a thread of the
 parent process, with each report stamped with its network's name and its lane (lane 0 is the
 parent), and a last batch report marked ``done`` when a network has finished. It never imports
-what it runs: the function is named by the caller, and pickled by its qualified name, as
+what it runs: each task names its function, and pickled by its qualified name, as
 :mod:`multiprocessing` does; its reports need only be frozen dataclasses with the fields
 ``network``, ``lane``, ``batch``, ``batches`` and ``done``.
 
@@ -54,12 +54,11 @@ STOP_SECONDS = 5.0
 
 @dataclass(frozen=True)
 class Task:
-    """One network to train in a worker: ``fn(*args, on_epoch=..., on_batch=...)``, with the
-    task's own ``fn`` or else the one its :class:`Lanes` runs."""
+    """One network to train in a worker: ``fn(*args, on_epoch=..., on_batch=...)``."""
 
     name: str  # the network's name, as its progress reports carry it
+    fn: Callable[..., Any]  # pickled by its qualified name: a module-level function
     args: tuple
-    fn: Callable[..., Any] | None = None
 
 
 class WorkerFailed(AntpointError):
@@ -108,7 +107,7 @@ class _Relay:
             self._put("batch", dataclasses.replace(self._report, done=True))
 
 
-def _work(fn: Callable[..., Any], lane: int, tasks_in: Any, out: Any) -> None:
+def _work(lane: int, tasks_in: Any, out: Any) -> None:
     """A worker's whole life: its tasks read from ``tasks_in``, each run in turn, its reports
     and result put on ``out``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C for both
@@ -119,9 +118,8 @@ def _work(fn: Callable[..., Any], lane: int, tasks_in: Any, out: Any) -> None:
     tasks_in.close()
     for task in tasks:
         relay = _Relay(out, task.name, lane)
-        run = task.fn or fn
         try:
-            result = run(*task.args, on_epoch=relay.on_epoch, on_batch=relay.on_batch)
+            result = task.fn(*task.args, on_epoch=relay.on_epoch, on_batch=relay.on_batch)
         except MemoryError:
             out.put(("error", task.name, None))
             return
@@ -133,7 +131,7 @@ def _work(fn: Callable[..., Any], lane: int, tasks_in: Any, out: Any) -> None:
 
 
 class Lanes:
-    """Run ``fn`` on each lane's tasks in a spawned process per lane, beside the caller.
+    """Run each lane's tasks in a spawned process per lane, beside the caller.
 
     Use as a context manager: the processes start on entry and are ended on exit, whether the
     results were collected or not (a Ctrl-C in the parent, an error in its own training).
@@ -142,14 +140,12 @@ class Lanes:
 
     def __init__(
         self,
-        fn: Callable[..., Any],
         lanes: Sequence[Sequence[Task]],
         on_epoch: Callable[[Any], None] | None = None,
         on_batch: Callable[[Any], None] | None = None,
         on_stage: Callable[[str], None] | None = None,
         describe: Callable[[str, Any], str] | None = None,
     ):
-        self._fn = fn
         self._lanes = [list(tasks) for tasks in lanes if tasks]
         self._callbacks = {"epoch": on_epoch, "batch": on_batch}
         self._on_stage = on_stage
@@ -182,7 +178,7 @@ class Lanes:
                 reader, writer = self._context.Pipe(duplex=False)
                 process = self._context.Process(
                     target=_work,
-                    args=(self._fn, lane, reader, self._queue),
+                    args=(lane, reader, self._queue),
                     name=f"antpoint-lane-{lane}",
                     daemon=True,
                 )
@@ -228,19 +224,22 @@ class Lanes:
 
     def results(self) -> dict[str, Any]:
         """Every task's result by its name, once all are done; WorkerFailed if one failed."""
-        # A timed wait, so that Ctrl-C reaches the main thread while it waits.
-        while not self._done.wait(0.2):
-            interrupts.check()  # a Ctrl-C that a C extension swallowed
-        self.check()
+        self._wait_until(lambda: False)
         return dict(self._results)
 
     def result(self, name: str) -> Any:
         """One task's result, once it is done (the others may still run); WorkerFailed if a
         worker failed first."""
-        while name not in self._results and not self._done.wait(0.2):
-            interrupts.check()  # a Ctrl-C that a C extension swallowed
-        self.check()
+        self._wait_until(lambda: name in self._results)
         return self._results[name]
+
+    def _wait_until(self, ready: Callable[[], bool]) -> None:
+        """Wait until ``ready()`` or every task is done, then raise a worker's failure. The
+        wait is timed, so that Ctrl-C reaches the main thread, and checks for one that a C
+        extension swallowed."""
+        while not ready() and not self._done.wait(0.2):
+            interrupts.check()
+        self.check()
 
     def check(self) -> None:
         """Raise the failure of a worker, if one has failed (without waiting)."""

@@ -344,7 +344,7 @@ def train(
     race = race_windows(data, config, race_data) if config.race else None
     config = with_worker_threads(config, groups)
     lanes = worker_lanes(data, config, groups, race)
-    with Lanes(fit_expert, lanes, on_epoch, on_batch, on_stage, describe=_done_line) as beside:
+    with Lanes(lanes, on_epoch, on_batch, on_stage, describe=_done_line) as beside:
         if beside.names and on_stage is not None:
             on_stage(
                 f"{', '.join(beside.names)}: training in {len(lanes)} worker "
@@ -686,10 +686,10 @@ def worker_lanes(
     sizes: dict[str, int] = {}
     for kind, names in groups.items():
         name = expert_name(kind)
-        tasks[name] = Task(name, (_expert_part(data, names), config, kind))
+        tasks[name] = Task(name, fit_expert, (_expert_part(data, names), config, kind))
         sizes[name] = sum(data.subsets[n].train.size for n in names) * expert_epochs(config)
     if race is not None:
-        tasks[RACE_NETWORK] = Task(RACE_NETWORK, (*race, config), fn=fit_race)
+        tasks[RACE_NETWORK] = Task(RACE_NETWORK, fit_race, (*race, config))
         sizes[RACE_NETWORK] = len(race[0][1]) * config.race_epochs
     return [[tasks[n] for n in names] for names in balanced(sizes, config.workers - 1)]
 
