@@ -389,6 +389,11 @@ def main() -> None:
         action="store_true",
         help="the wear expert learns the healthy subset too (train --wear-expert-healthy)",
     )
+    ap.add_argument(
+        "--no-temper-mix",
+        action="store_true",
+        help="mix the experts by the kind head's own probabilities (train --no-temper-mix)",
+    )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -450,6 +455,9 @@ def main() -> None:
             options["expert_epochs"] = args.expert_epochs
         if args.wear_expert_healthy and options.get("experts"):
             options["wear_expert_healthy"] = True
+        if options.get("experts"):
+            # Named either way: a checkpoint trained before the temperature has neither tag.
+            options["temper_mix"] = not args.no_temper_mix
         tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
         tag += f"_draws-{args.draws}" if args.draws > 1 else ""
         tag += f"_seed-{args.train_seed}" if args.train_seed else ""

@@ -103,6 +103,7 @@ def test_train_with_the_weights_average_says_so_in_its_summary_and_the_checkpoin
     assert "weights averaged over 1.5 epochs" in out
     code, out, err = run(capsys, "model", "info", model_path, "--json")
     assert json.loads(out)["training"]["average_epochs"] == 1.5
+    assert json.loads(out)["mix_temperature"] is None  # no experts to mix
     plain = tmp_path / "plain.pt"
     code, out, err = run(capsys, "train", *common, "--out", plain, "--json")
     assert code == 0, err

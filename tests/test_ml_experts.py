@@ -102,7 +102,8 @@ def test_every_fault_subset_gets_its_expert_and_the_checkpoint_says_so(expert_mo
 def test_the_checkpoint_predicts_the_mixture_of_independently_trained_experts(expert_model):
     """Each expert is the model ``train`` gives on its subset alone with the same settings (the
     same seed, so the same weights on the CPU): the loaded checkpoint, numpy only, predicts
-    p_none * pooled + sum p_k * expert_k of those separately trained models."""
+    p_none * pooled + sum p_k * expert_k of those separately trained models, p the kind head's
+    probabilities at the stored temperature."""
     from antpoint.ml.checkpoint import load_model
     from antpoint.ml.data import load_dataset
     from antpoint.ml.inputs import build_inputs
@@ -114,7 +115,9 @@ def test_the_checkpoint_predicts_the_mixture_of_independently_trained_experts(ex
     windows = np.concatenate([s.signals[s.test] for s in data.subsets.values()])
     inputs = build_inputs(windows, loaded.spec)
     raw = loaded.heads(inputs)
-    z = raw[KIND_HEAD] - raw[KIND_HEAD].max(axis=1, keepdims=True)
+    # The probabilities at the temperature fitted after training (test below).
+    z = raw[KIND_HEAD] / model.extensions["experts"]["temperature"]
+    z = z - z.max(axis=1, keepdims=True)
     p = np.exp(z) / np.exp(z).sum(axis=1, keepdims=True)
     expected = p[:, [0]] * loaded.norm.unscale_targets(raw[REGRESSION_HEAD])
     alone = dataclasses.replace(config, kinds=False, experts=False)
@@ -123,6 +126,85 @@ def test_the_checkpoint_predicts_the_mixture_of_independently_trained_experts(ex
         expected += p[:, [KINDS.index(kind)]] * separate.predict_inputs(inputs)
     np.testing.assert_allclose(loaded.predict_inputs(inputs), expected, rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(model.predict_inputs(inputs), expected, rtol=1e-5, atol=1e-6)
+
+
+def test_the_mixture_weighs_by_the_probabilities_at_its_temperature():
+    experts = Experts({"inner": _Constant(10.0)}, temperature=2.0)
+    # At T = 2 the probabilities (0.2, 0.8, 0, 0) become proportional to their square roots.
+    p = [[0.2, 0.8, 1e-300, 1e-300]]
+    w = np.sqrt(0.8) / (np.sqrt(0.2) + np.sqrt(0.8))
+    mixed = experts.mix(np.array([[0.0]]), _logits(p), np.zeros((1, 3, 2)))
+    assert mixed[0, 0] == pytest.approx(10.0 * w)
+    assert Experts({"inner": _Constant(10.0)}).mix(
+        np.array([[0.0]]), _logits(p), np.zeros((1, 3, 2))
+    )[0, 0] == pytest.approx(8.0)
+
+
+def test_the_mixture_temperature_is_the_one_that_calibrates_the_kind_head_on_the_validation_part(
+    expert_model,
+):
+    """Fitted by the log loss on the validation part, the cases early stopping watched and no
+    network fitted; the calibration part stays for the intervals."""
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.temperature import fit_temperature
+    from antpoint.ml.train import _pooled
+
+    model, _, data, config = expert_model
+    val = _pooled(
+        data, "val", config.seed, config.validation_fraction, config.calibration_fraction,
+        model.fault_heads.rule,
+    )  # fmt: skip
+    logits = model.heads(build_inputs(val["x"], model.spec))[KIND_HEAD]
+    expected = fit_temperature(logits, val["kind"])
+    section = model.extensions["experts"]
+    assert expected is not None
+    assert section["temperature"] == pytest.approx(expected.temperature)
+    assert section["temperature_fit"] == {**expected.to_dict(), "part": "validation"}
+    assert section["temperature_fit"]["n"] == int((val["kind"] >= 0).sum())
+
+
+def test_without_tempering_the_mixture_weighs_by_the_heads_own_probabilities(
+    expert_model, tmp_path
+):
+    """``--no-temper-mix`` and checkpoints from before the temperature: T = 1. The temperature
+    is fitted after every network has trained, so the networks are the same either way."""
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.train import train
+    from ml_fixtures import rewrite_checkpoint
+
+    model, path, data, config = expert_model
+    plain = train(load_dataset(data.path), dataclasses.replace(config, temper_mix=False))
+    assert "temperature" not in plain.extensions["experts"]
+    assert plain.experts is not None and plain.experts.temperature == 1.0
+    windows = np.concatenate([s.signals[s.test] for s in data.subsets.values()])
+    inputs = build_inputs(windows, model.spec)
+    for name, weight in plain.net.state_dict().items():
+        assert (weight == model.net.state_dict()[name]).all(), name
+
+    def untempered(header):
+        del header["extensions"]["experts"]["temperature"]
+
+    older = load_model(rewrite_checkpoint(path, tmp_path / "older.pt", header=untempered))
+    np.testing.assert_allclose(older.predict_inputs(inputs), plain.predict_inputs(inputs), rtol=1e-5)
+    if model.extensions["experts"]["temperature"] != pytest.approx(1.0, abs=1e-3):
+        assert not np.allclose(model.predict_inputs(inputs), plain.predict_inputs(inputs))
+
+
+@pytest.mark.parametrize("temperature", [0, -1.0, "1.4", True, None])
+def test_a_checkpoint_with_a_temperature_that_is_not_positive_is_refused(
+    expert_model, tmp_path, temperature
+):
+    from antpoint.ml.checkpoint import load_model
+    from ml_fixtures import rewrite_checkpoint
+
+    def spoil(header):
+        header["extensions"]["experts"]["temperature"] = temperature
+
+    p = rewrite_checkpoint(expert_model[1], tmp_path / "bad.pt", header=spoil)
+    with pytest.raises(ModelError, match="temperature must be a positive number"):
+        load_model(p)
 
 
 def test_the_intervals_are_calibrated_on_the_mixture(expert_model):
@@ -466,6 +548,13 @@ def test_train_experts_on_the_command_line_then_predict(capsys, tmp_path, kind_d
     assert main(["model", "info", str(out), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["experts"] == summary["experts"]
+    # The temperature they are mixed at, and the log loss it was fitted by.
+    assert info["mix_temperature"] == summary["mix_temperature"]
+    fit = summary["mix_temperature"]["fit"]
+    assert summary["mix_temperature"]["temperature"] == pytest.approx(fit["temperature"])
+    assert fit["part"] == "validation" and fit["log_loss_after"] <= fit["log_loss_before"]
+    assert main(["model", "info", str(out)]) == 0
+    assert f"validation windows: log loss {fit['log_loss_before']:.4f}" in capsys.readouterr().out
     # Each expert's own interval for --kind: the calibration cases the checkpoint holds for it
     # (training writes the key for every expert; null where its subsets held too few).
     from antpoint.ml.checkpoint import read_header

@@ -104,6 +104,7 @@ def info(
             )
             or "-",
         ),
+        ("mix temperature", mix_temperature_text(out["mix_temperature"])),
         ("race network", race_text(out["race"])),
         ("detector", _detector_text(out["detector"])),
         ("extensions", ", ".join(out["extensions"]) or "-"),
@@ -112,6 +113,19 @@ def info(
     for k, v in rows:
         t.add_row(k, v)
     Console().print(t)
+
+
+def mix_temperature_text(m: dict | None) -> str:
+    """One line of :func:`antpoint.ml.info.mix_temperature`'s, or "-" without experts."""
+    if not m:
+        return "-"
+    fit = m.get("fit")
+    if not fit:
+        return f"{m['temperature']:.3g} (not fitted)"
+    return (
+        f"{m['temperature']:.3g} (fitted on {fit['n']} {fit.get('part', 'validation')} windows: "
+        f"log loss {fit['log_loss_before']:.4f} -> {fit['log_loss_after']:.4f})"
+    )
 
 
 def race_text(r: dict | None) -> str:

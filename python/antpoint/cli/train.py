@@ -27,7 +27,7 @@ from rich.progress import (
 from rich.table import Table
 
 from antpoint.cli.app import app
-from antpoint.cli.model import race_text, weights_text
+from antpoint.cli.model import mix_temperature_text, race_text, weights_text
 from antpoint.cli.options import (
     CHECKPOINT,
     Device,
@@ -40,7 +40,7 @@ from antpoint.cli.options import (
     echo_json,
 )
 from antpoint.errors import ConfigError
-from antpoint.ml.info import race_summary
+from antpoint.ml.info import mix_temperature, race_summary
 
 EXAMPLES_TRAIN = """
 Examples:
@@ -119,6 +119,15 @@ def train_command(
             "expert that has seen health (docs/learning.md).",
         ),
     ] = False,
+    temper_mix: Annotated[
+        bool,
+        typer.Option(
+            "--temper-mix/--no-temper-mix",
+            help="With --experts: weigh the experts by the kind head's probabilities tempered "
+            "to be calibrated (one temperature, fitted on the validation part by the log "
+            "loss); --no-temper-mix weighs them by the head's own (docs/learning.md).",
+        ),
+    ] = True,
     seed: Annotated[
         int,
         typer.Option(
@@ -311,6 +320,7 @@ def train_command(
         average_epochs=average_epochs,
         expert_epochs=expert_epochs,
         wear_expert_healthy=wear_expert_healthy,
+        temper_mix=temper_mix,
         # By default one process per network that can train beside the main one (each expert
         # the dataset may give, the race network), while the cores last; the training takes
         # no more than it has such networks (train.worker_count).
@@ -459,6 +469,7 @@ def train_command(
                 kind: info["subsets"]
                 for kind, info in model.extensions.get("experts", {}).get("kinds", {}).items()
             },
+            "mix_temperature": mix_temperature(model.extensions.get("experts")),
             "race": _race_json(model.extensions, t.get("race")),
         }
         echo_json(result)
@@ -477,6 +488,7 @@ def train_command(
         ),
         ("heads", ", ".join(model.net.head_names)),
         ("experts", _experts_text(model.extensions)),
+        ("mix temperature", mix_temperature_text(mix_temperature(model.extensions.get("experts")))),
         ("race network", race_text(race_summary(model.extensions.get("race")))),
         ("device", t["device"]),
         (

@@ -9,14 +9,16 @@ fault kind, each trained on that kind's subsets alone, and predicts
 
     y = p_none * pooled(x) + sum over kinds k of p_k * expert_k(x)
 
-with p the kind head's probabilities. A kind without an expert (none, or a kind the dataset
-lacks) keeps the pooled prediction; a window whose probability for a kind is below
-``SKIP_WEIGHT`` is not run through that kind's expert (prediction time). Each expert reads
-the same inputs as the pooled network with its own standardisation and target scaling.
+with p the kind head's probabilities, tempered: softmax(logits / T), with T fitted at training
+(antpoint.ml.temperature; 1 in checkpoints from before it). A kind without an expert (none, or
+a kind the dataset lacks) keeps the pooled prediction; a window whose probability for a kind is
+below ``SKIP_WEIGHT`` is not run through that kind's expert (prediction time). Each expert
+reads the same inputs as the pooled network with its own standardisation and target scaling.
 
 In the checkpoint (docs/model_format.md) the experts are the extension ``experts``:
-``{"mix": "kind_probability", "kinds": {kind: {"subsets": [...], "hidden": H, "layers": L,
-"training": {...}, "calibration": {...}}}}`` and their arrays
+``{"mix": "kind_probability", "temperature": T, "temperature_fit": {...}, "kinds": {kind:
+{"subsets": [...], "hidden": H, "layers": L, "training": {...}, "calibration": {...}}}}`` and
+their arrays
 ``experts/<kind>/weights/<torch name>``, ``experts/<kind>/normalisation/<statistic>`` and
 ``experts/<kind>/calibration/<array>`` (the expert's own interval, for a record whose kind the
 user gives: ``predict --kind``). numpy only: prediction never imports torch.
@@ -33,7 +35,8 @@ from antpoint.errors import ModelError
 from antpoint.ml.calibration import Calibration
 from antpoint.ml.gru import REGRESSION_HEAD, NumpyGRU
 from antpoint.ml.inputs import Normalisation
-from antpoint.ml.kinds import KINDS, softmax
+from antpoint.ml.kinds import KINDS
+from antpoint.ml.temperature import tempered
 
 EXTENSION = "experts"
 MIX = "kind_probability"
@@ -66,11 +69,13 @@ class Experts:
     """The experts of a model by kind, and how their predictions are mixed."""
 
     experts: dict[str, Expert]
+    #: The kind head's logits are divided by it before they weigh the experts.
+    temperature: float = 1.0
 
     def mix(self, pooled: np.ndarray, kind_logits: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """The mixture of the pooled predictions (n, targets) and every expert's, weighted by
-        the kind head's probabilities (from its logits, (n, kinds))."""
-        p = softmax(kind_logits)
+        the kind head's tempered probabilities (from its logits, (n, kinds))."""
+        p = tempered(kind_logits, self.temperature)
         out = np.array(pooled, dtype=float, copy=True)
         for kind, expert in self.experts.items():
             w = p[:, KINDS.index(kind)]
@@ -108,6 +113,15 @@ class Experts:
             raise ModelError(f"the experts mix by {section.get('mix')!r}, expected {MIX!r}")
         if model.fault_heads is None:
             raise ModelError("the model has experts but no kind head to mix them")
+        temperature = section.get("temperature", 1.0)
+        if (
+            isinstance(temperature, bool)
+            or not isinstance(temperature, (int, float))
+            or not 0 < temperature < float("inf")
+        ):
+            raise ModelError(
+                f"the experts' temperature must be a positive number, got {temperature!r}"
+            )
         arrays = model.arrays
         experts = {}
         for kind, info in dict(section.get("kinds", {})).items():
@@ -140,4 +154,4 @@ class Experts:
             if network.heads[REGRESSION_HEAD][0].shape[0] != len(model.targets):
                 raise ModelError(f"the {kind} expert does not predict the model's targets")
             experts[kind] = expert
-        return cls(experts) if experts else None
+        return cls(experts, float(temperature)) if experts else None

@@ -60,9 +60,19 @@ def model_info(path: Path) -> dict[str, Any]:
             kind: (info.get("calibration") or {}).get("n_calibration")
             for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
         },
+        "mix_temperature": mix_temperature(h.get("extensions", {}).get("experts")),
         "detector": _detector(h.get("extensions", {}).get("ood")),
         "race": race_summary(h.get("extensions", {}).get("race")),
     }
+
+
+def mix_temperature(section: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The temperature the experts are mixed at (antpoint.ml.temperature) and its fit (None
+    where it was not fitted: 1, as in checkpoints from before it), or None without experts."""
+    if not section:
+        return None
+    return {"temperature": float(section.get("temperature", 1.0)),
+            "fit": section.get("temperature_fit")}  # fmt: skip
 
 
 def race_summary(section: dict[str, Any] | None) -> dict[str, Any] | None:

@@ -54,6 +54,26 @@ class Model(Protocol):
     def target_index(self, name: str = "total_arcsec") -> int: ...
 
 
+def kind_head_output(
+    model: Model,
+    inputs: np.ndarray,
+    windows: np.ndarray | None = None,
+    batch_size: int = 4096,
+) -> dict[str, np.ndarray]:
+    """Every head's raw output for unstandardised sequences (n, steps, n_inputs), the kind
+    logits split between the races where the model has a race network (antpoint.ml.race),
+    which also reads ``windows``, the signal windows (n, samples, channels) of the inputs."""
+    raw = model.heads(inputs, batch_size)
+    race = model.race
+    if race is not None:
+        from antpoint.ml.kinds import KIND_HEAD
+
+        if windows is None or len(windows) != len(inputs):
+            raise ModelError("the model's race network reads the signal windows: pass them")
+        raw = {**raw, KIND_HEAD: race.split(raw[KIND_HEAD], windows)}
+    return raw
+
+
 def predict_with_heads(
     model: Model,
     inputs: np.ndarray,
@@ -70,14 +90,7 @@ def predict_with_heads(
     (n, samples, channels) the inputs were built from; its kind logits come back split."""
     if inputs.shape[0] == 0:
         return np.empty((0, len(model.targets))), {}
-    raw = model.heads(inputs, batch_size)
-    race = model.race
-    if race is not None:
-        from antpoint.ml.kinds import KIND_HEAD
-
-        if windows is None or len(windows) != len(inputs):
-            raise ModelError("the model's race network reads the signal windows: pass them")
-        raw = {**raw, KIND_HEAD: race.split(raw[KIND_HEAD], windows)}
+    raw = kind_head_output(model, inputs, windows, batch_size)
     predicted = model.norm.unscale_targets(raw[REGRESSION_HEAD])
     experts = model.experts
     if experts is not None and kind is not None:

@@ -23,8 +23,10 @@ over the training spalls) over the cases whose spall shows. Early stopping watch
 the validation part; each term is kept in the history.
 
 With ``experts`` (``antpoint train --experts``), the pooled network is followed by one
-regression network per fault kind, each trained the same way on that kind's subsets alone, and
-the calibrated intervals are fitted again on their mixture (:mod:`antpoint.ml.experts`). With
+regression network per fault kind, each trained the same way on that kind's subsets alone; the
+kind head's temperature for their mixture is fitted on the validation part
+(:mod:`antpoint.ml.temperature`), and the calibrated intervals are fitted again on the mixture
+(:mod:`antpoint.ml.experts`). With
 ``workers`` above 1 the experts train in worker processes while the pooled network trains
 (:mod:`antpoint.ml.parallel`), to the same weights.
 
@@ -80,11 +82,12 @@ from antpoint.ml.kinds import (
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
 from antpoint.ml.parallel import Lanes, Task, balanced
-from antpoint.ml.predictor import REGRESSION_HEAD
+from antpoint.ml.predictor import REGRESSION_HEAD, kind_head_output
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
 from antpoint.ml.race import EXTENSION as RACE_EXTENSION
 from antpoint.ml.race_training import RACE_NETWORK, RaceConfig, fit_race_network, spall_windows
 from antpoint.ml.reports import BatchReport, EpochReport
+from antpoint.ml.temperature import TemperatureFit, fit_temperature
 from antpoint.ml.weight_average import WeightAverage, check_horizon
 from antpoint.signal.features import DEFAULT_HOP, FEATURE_SET, feature_names
 
@@ -154,6 +157,9 @@ class TrainConfig:
     #: The wear expert also learns the healthy subsets built as zero wear (antpoint.ml.experts:
     #: a healthy window the kind head reads as wear then meets an expert that knows health).
     wear_expert_healthy: bool = False
+    #: Fit the kind head's temperature for the experts' mixture on the validation part
+    #: (antpoint.ml.temperature); off: the mixture weighs by the head's own probabilities.
+    temper_mix: bool = True
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -371,6 +377,8 @@ def train(
                 on_stage("main network done; waiting for the experts")
             fitted = beside.results() if beside.names else None
             train_experts(model, data, config, groups, on_epoch, on_batch, on_stage, fitted)
+            if config.temper_mix:
+                temper_mixture(model, val)
             # The intervals again, now from the mixture: the experts carve the same
             # calibration part of each subset (same seed), so none of them fitted these
             # cases either.
@@ -657,6 +665,19 @@ def train_experts(
         section["kinds"][kind] = entry
         model.arrays.update(arrays)
     model.extensions[EXPERTS_EXTENSION] = section
+
+
+def temper_mixture(model: TrainedModel, part: dict[str, np.ndarray]) -> TemperatureFit | None:
+    """Fit the temperature of the experts' mixture on ``part`` (windows ``x`` and their kind
+    indices ``kind``: the validation part, which no network fitted) and store it in the
+    model's experts section, with the fit (null, and T = 1, where the part has too few
+    labelled windows). Returns the fit."""
+    raw = kind_head_output(model, build_inputs(part["x"], model.spec), part["x"])
+    fit = fit_temperature(raw[KIND_HEAD], part["kind"])
+    section = model.extensions[EXPERTS_EXTENSION]
+    section["temperature"] = fit.temperature if fit is not None else 1.0
+    section["temperature_fit"] = dict(fit.to_dict(), part="validation") if fit else None
+    return fit
 
 
 def auto_workers(threads: int | None, beside: int) -> int:
