@@ -16,7 +16,13 @@ from antpoint.cli.options import IMAGE, check_outputs, echo_json
 from antpoint.dataset.build import build_dataset, lock_path, partial_path
 from antpoint.errors import ConfigError, DatasetError
 from antpoint.jsonsafe import dumps
-from antpoint.limits import THREADS_PER_CORE, check_number, check_threads, format_bytes
+from antpoint.limits import (
+    THREADS_PER_CORE,
+    check_number,
+    check_threads,
+    format_bytes,
+    usable_cores,
+)
 from antpoint.physics.config import load_config, with_updates
 from antpoint.physics.simulate import check_size, native_case, simulate
 from dataset_fixtures import tiny_spec
@@ -59,6 +65,59 @@ def test_threads_are_bounded_by_the_cores():
     for bad in (0, -1, most + 1, 10**6):
         with pytest.raises(ConfigError, match="--threads"):
             check_threads(bad)
+
+
+def _cgroups(tmp_path, own: str, files: dict[str, str]) -> tuple[Path, Path]:
+    """A fake cgroup tree under tmp_path (each file's path relative to its root) and a
+    /proc/self/cgroup that names ``own``."""
+    root = tmp_path / "cgroup"
+    for name, text in files.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(text)
+    self_cgroup = tmp_path / "self_cgroup"
+    self_cgroup.write_text(own)
+    return root, self_cgroup
+
+
+@pytest.fixture
+def sixty_four_cpus(monkeypatch):
+    """A process allowed to run on 64 CPUs, as in a container on a large host."""
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(64)), raising=False)
+
+
+@pytest.mark.parametrize(
+    "own, files, cores",
+    [
+        # cgroup v2: the quota of the process's own group, rounded up
+        ("0::/job\n", {"job/cpu.max": "150000 100000\n"}, 2),
+        # v2: the tightest quota over the group and the groups above it
+        ("0::/a/b\n", {"a/cpu.max": "100000 100000", "a/b/cpu.max": "400000 100000"}, 1),
+        ("0::/a/b\n", {"a/cpu.max": "max 100000", "a/b/cpu.max": "max 100000"}, 64),
+        # v1: cfs_quota_us over cfs_period_us of the cpu controller; -1 is none
+        (
+            "4:memory:/x\n2:cpu,cpuacct:/\n",
+            {"cpu,cpuacct/cpu.cfs_quota_us": "250000", "cpu,cpuacct/cpu.cfs_period_us": "100000"},
+            3,
+        ),
+        ("1:cpu:/\n", {"cpu/cpu.cfs_quota_us": "-1", "cpu/cpu.cfs_period_us": "100000"}, 64),
+        # nothing to read: the affinity alone
+        ("0::/job\n", {}, 64),
+        ("garbage", {"cpu.max": "nonsense"}, 64),
+    ],
+    ids=["v2", "v2-nested", "v2-none", "v1", "v1-none", "no-files", "unreadable"],
+)
+def test_the_cores_a_process_may_use_count_its_cgroup_quota(
+    sixty_four_cpus, tmp_path, own, files, cores
+):
+    root, self_cgroup = _cgroups(tmp_path, own, files)
+    assert usable_cores(root, self_cgroup) == cores
+
+
+def test_the_cores_a_process_may_use_are_at_most_those_it_may_run_on(tmp_path, monkeypatch):
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    root, self_cgroup = _cgroups(tmp_path, "0::/\n", {"cpu.max": "800000 100000"})
+    assert usable_cores(root, self_cgroup) == 2
+    assert usable_cores(root, tmp_path / "no such file") == 2
 
 
 def test_sizes_are_written_in_decimal_units():

@@ -187,7 +187,9 @@ def test_without_tempering_the_mixture_weighs_by_the_heads_own_probabilities(
         del header["extensions"]["experts"]["temperature"]
 
     older = load_model(rewrite_checkpoint(path, tmp_path / "older.pt", header=untempered))
-    np.testing.assert_allclose(older.predict_inputs(inputs), plain.predict_inputs(inputs), rtol=1e-5)
+    np.testing.assert_allclose(
+        older.predict_inputs(inputs), plain.predict_inputs(inputs), rtol=1e-5
+    )
     if model.extensions["experts"]["temperature"] != pytest.approx(1.0, abs=1e-3):
         assert not np.allclose(model.predict_inputs(inputs), plain.predict_inputs(inputs))
 

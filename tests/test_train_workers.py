@@ -14,6 +14,7 @@ import pytest
 
 pytest.importorskip("torch")
 
+import antpoint.ml.train as train_module  # noqa: E402
 import worker_tasks  # noqa: E402
 from antpoint.cli.app import main  # noqa: E402
 from antpoint.errors import AntpointError, ConfigError  # noqa: E402
@@ -168,17 +169,18 @@ def test_the_experts_are_shared_out_by_their_cases():
 
 
 def test_by_default_each_network_gets_a_process_while_the_cores_last(monkeypatch):
-    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    # The cores this process may use (antpoint.limits.usable_cores), not the host's.
+    monkeypatch.setattr(train_module, "usable_cores", lambda: 2)
     assert auto_workers(None, 3) == 2  # two cores: the main network and one worker
     assert auto_workers(2, 3) == 1  # two threads each fill the two cores
     assert auto_workers(None, 0) == 1  # no experts: nothing to train beside
-    monkeypatch.setattr(os, "cpu_count", lambda: 16)
+    monkeypatch.setattr(train_module, "usable_cores", lambda: 16)
     assert auto_workers(None, 3) == 4
     assert auto_workers(8, 3) == 2
 
 
 def test_the_workers_share_out_the_cores_unless_threads_are_given(monkeypatch):
-    monkeypatch.setattr(os, "cpu_count", lambda: 16)
+    monkeypatch.setattr(train_module, "usable_cores", lambda: 16)
     config = TrainConfig(experts=True, workers=4)
     assert with_worker_threads(config, GROUPS).threads == 4
     assert with_worker_threads(TrainConfig(experts=True, workers=4, threads=2), GROUPS).threads == 2

@@ -12,7 +12,10 @@ one ConfigError that says how much the request would need and how much there is.
 
 Threads (``--threads`` on simulate, dataset build, train, evaluate; ``--workers``): at least
 1 and at most :data:`THREADS_PER_CORE` times the cores of this machine (``os.cpu_count()``);
-more are refused, since thousands of threads only slow a run down (or hang it).
+more are refused, since thousands of threads only slow a run down (or hang it). The defaults
+that share the cores out (the dataset build's pipeline, train's worker processes and their
+threads) count the cores this process may use, :func:`usable_cores`: in a container limited
+to two CPUs of a 64-core host, ``os.cpu_count()`` says 64.
 """
 
 from __future__ import annotations
@@ -148,6 +151,70 @@ def check_threads(threads: int | None, option: str = "--threads") -> int | None:
             f"({cores} core{'s' * (cores != 1)}, so at most {most}); more would only slow it down"
         )
     return threads
+
+
+def usable_cores(
+    cgroup_root: Path = Path("/sys/fs/cgroup"), self_cgroup: Path = Path("/proc/self/cgroup")
+) -> int:
+    """The cores this process may keep busy: the CPUs it may run on (its affinity), capped by
+    the CPU quota of its cgroup and of every cgroup above it (a container's ``--cpus``), the
+    quota rounded up. At least 1."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        cores = os.cpu_count() or 1
+    quota = _cgroup_quota(cgroup_root, self_cgroup)
+    if quota is not None:
+        cores = min(cores, math.ceil(quota - 1e-9))
+    return max(1, cores)
+
+
+def _cgroup_quota(root: Path, self_cgroup: Path) -> float | None:
+    """The smallest CPU quota (in CPUs) over this process's cgroup and its ancestors, under
+    cgroup v2 (``cpu.max``: "quota period" or "max period") or v1 (``cpu.cfs_quota_us`` over
+    ``cpu.cfs_period_us``, -1 for none); None where none is set or nothing can be read."""
+    try:
+        lines = self_cgroup.read_text().splitlines()
+    except OSError:
+        return None
+    quotas = []
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        _, controllers, path = parts
+        files: tuple[str, ...]
+        if controllers == "":
+            base, files = root, ("cpu.max",)
+        elif "cpu" in controllers.split(","):
+            base, files = root / controllers, ("cpu.cfs_quota_us", "cpu.cfs_period_us")
+            if not base.is_dir():
+                base = root / "cpu"
+        else:
+            continue
+        here = base / path.lstrip("/")
+        for directory in (here, *here.parents):
+            quota = _read_quota(directory, files)
+            if quota is not None:
+                quotas.append(quota)
+            if directory == base:
+                break
+    return min(quotas) if quotas else None
+
+
+def _read_quota(directory: Path, files: tuple[str, ...]) -> float | None:
+    try:
+        if len(files) == 1:  # v2: one file, "quota period"
+            text = (directory / files[0]).read_text().split()
+            if text[:1] == ["max"]:
+                return None
+            quota, period = int(text[0]), int(text[1])
+        else:
+            quota = int((directory / files[0]).read_text())
+            period = int((directory / files[1]).read_text())
+    except (OSError, ValueError, IndexError):
+        return None
+    return None if quota <= 0 or period <= 0 else quota / period
 
 
 # ----------------------------------------------------------------------------------- sizes

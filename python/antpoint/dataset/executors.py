@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import collections
 import logging
-import os
 import threading
 import time
 import uuid
@@ -33,6 +32,7 @@ from antpoint.dataset.chunk import (
 )
 from antpoint.dataset.spec import DatasetSpec
 from antpoint.errors import ConfigError, DatasetError
+from antpoint.limits import usable_cores
 
 Piece = tuple[str, int, int]  # (subset name, first case, one past the last case)
 ChunkFunction = Callable[[DatasetSpec, str, int, int, "int | None"], ChunkResult]
@@ -80,7 +80,7 @@ class LocalExecutor:
     def results(
         self, spec: DatasetSpec, pieces: list[Piece], threads: int | None
     ) -> Iterator[ChunkResult]:
-        cores = threads if threads is not None else (os.cpu_count() or 1)
+        cores = threads if threads is not None else usable_cores()
         if cores == 1 or len(pieces) < 2:
             for subset, start, stop in pieces:
                 yield compute_chunk(spec, subset, start, stop, threads)

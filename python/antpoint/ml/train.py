@@ -46,7 +46,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -56,7 +55,7 @@ import torch
 
 from antpoint import __version__, interrupts
 from antpoint.errors import ConfigError
-from antpoint.limits import check_number, check_threads
+from antpoint.limits import check_number, check_threads, usable_cores
 from antpoint.ml.calibration import after_training, calibrate, fit_intervals
 from antpoint.ml.data import (
     CALIBRATION_FRACTION,
@@ -686,7 +685,7 @@ def auto_workers(threads: int | None, beside: int) -> int:
     in a worker (the experts, the race network); 1 without them."""
     if beside < 1:
         return 1
-    cores = os.cpu_count() or 1
+    cores = usable_cores()
     return max(1, min(1 + beside, cores // (threads or 1)))
 
 
@@ -745,7 +744,7 @@ def with_worker_threads(config: TrainConfig, groups: dict[str, list[str]]) -> Tr
     workers = worker_count(config, groups, config.race)
     if workers == 0 or config.threads is not None:
         return config
-    cores = os.cpu_count() or 1
+    cores = usable_cores()
     return dataclasses.replace(config, threads=max(1, cores // (1 + workers)))
 
 
