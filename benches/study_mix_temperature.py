@@ -96,7 +96,8 @@ def main() -> None:
         }
         del data
         for sh, shift_path in found:
-            d = load_dataset(shift_path, channels=model.spec.channels)
+            d = load_dataset(shift_path)
+            d.channels = model.spec.channels  # the right bearing's, read as the model's
             d.subsets = {k: v for k, v in d.subsets.items() if k in model.subsets}
             rows[sh.key] = {"inside": sh.inside(spec), "r2": subset_r2(model, d, everything=True)}
         # The goal's rows: every shift inside the ranges but SNR 0 dB, whose figure is stated.
