@@ -489,6 +489,28 @@ def test_a_healthy_subset_built_as_zero_wear_gets_no_expert(kind_dataset):
     }
 
 
+def test_the_wear_expert_that_learns_health_trains_on_both_subsets(kind_dataset):
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.train import TrainConfig, train
+
+    data = load_dataset(kind_dataset)
+    s3 = data.subsets["S3"]
+    healthy = dataclasses.replace(
+        s3,
+        name="S0",
+        all_labels={**s3.all_labels, "wear_depth_um": np.zeros_like(s3.labels[:, 0])},
+    )
+    data = dataclasses.replace(data, subsets={**data.subsets, "S0": healthy})
+    config = TrainConfig(epochs=1, patience=1, seed=0, threads=1, experts=True)
+    alone = train(data, config).extensions["experts"]["kinds"]["wear"]
+    both = train(data, dataclasses.replace(config, wear_expert_healthy=True))
+    wear = both.extensions["experts"]["kinds"]["wear"]
+    assert alone["subsets"] == ["S3"] and wear["subsets"] == ["S3", "S0"]
+    # The same S3 cases again as S0: twice the wear expert's fit part.
+    assert wear["training"]["n_fit"] == 2 * alone["training"]["n_fit"]
+    assert both.experts is not None and set(both.experts.experts) == {"inner", "outer", "wear"}
+
+
 def test_the_wear_expert_learns_health_only_with_the_experts(capsys, tmp_path, kind_dataset):
     out = tmp_path / "e.pt"
     args = ["train", "--dataset", str(kind_dataset), "--out", str(out), "--epochs", "1",

@@ -49,10 +49,10 @@ NOT_RUN = {
     ),
     "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20 "
     "--features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms --stop-on mse "
-    "--experts": (
-        "11-16 minutes on the three full robust draws above (docs/learning.md); "
+    "--experts --wear-expert-healthy": (
+        "10-12 minutes on the three full robust draws above (docs/learning.md); "
         "tests/test_ml_cli.py trains with --features ap10-v2 and with --average-epochs on the "
-        "command line"
+        "command line, tests/test_ml_experts.py the wear expert with --wear-expert-healthy"
     ),
     "antpoint predict --model robust.pt run.h5 --rpm 300 --kind outer --json": (
         "needs the robust model above; tests/test_ml_experts.py predicts --kind with experts on "
