@@ -467,19 +467,24 @@ def test_a_kind_the_model_has_no_expert_for_is_one_line(
     assert len(lines) == 1 and match in lines[0] and "Traceback" not in captured.err
 
 
-def test_a_healthy_subset_built_as_zero_wear_gets_no_expert(kind_dataset):
-    from antpoint.ml.data import load_dataset
-    from antpoint.ml.kinds import KindRule
-    from antpoint.ml.train import expert_subsets
-
-    data = load_dataset(kind_dataset)
+def _with_a_healthy_subset(data):
+    """``data`` with an S0 built as zero wear (the robust spec's healthy subset): S3's
+    windows, their wear depth zero."""
     s3 = data.subsets["S3"]
     healthy = dataclasses.replace(
         s3,
         name="S0",
         all_labels={**s3.all_labels, "wear_depth_um": np.zeros_like(s3.labels[:, 0])},
     )
-    data = dataclasses.replace(data, subsets={**data.subsets, "S0": healthy})
+    return dataclasses.replace(data, subsets={**data.subsets, "S0": healthy})
+
+
+def test_a_healthy_subset_built_as_zero_wear_gets_no_expert(kind_dataset):
+    from antpoint.ml.data import load_dataset
+    from antpoint.ml.kinds import KindRule
+    from antpoint.ml.train import expert_subsets
+
+    data = _with_a_healthy_subset(load_dataset(kind_dataset))
     assert expert_subsets(data, KindRule()) == {"inner": ["S1"], "outer": ["S2"], "wear": ["S3"]}
     # Asked to, the wear expert learns it too (after its own subsets); no other expert does.
     assert expert_subsets(data, KindRule(), healthy_to_wear=True) == {
@@ -493,14 +498,7 @@ def test_the_wear_expert_that_learns_health_trains_on_both_subsets(kind_dataset)
     from antpoint.ml.data import load_dataset
     from antpoint.ml.train import TrainConfig, train
 
-    data = load_dataset(kind_dataset)
-    s3 = data.subsets["S3"]
-    healthy = dataclasses.replace(
-        s3,
-        name="S0",
-        all_labels={**s3.all_labels, "wear_depth_um": np.zeros_like(s3.labels[:, 0])},
-    )
-    data = dataclasses.replace(data, subsets={**data.subsets, "S0": healthy})
+    data = _with_a_healthy_subset(load_dataset(kind_dataset))
     config = TrainConfig(epochs=1, patience=1, seed=0, threads=1, experts=True)
     alone = train(data, config).extensions["experts"]["kinds"]["wear"]
     both = train(data, dataclasses.replace(config, wear_expert_healthy=True))
