@@ -54,7 +54,7 @@ class Model(Protocol):
     def target_index(self, name: str = "total_arcsec") -> int: ...
 
 
-def kind_head_output(
+def head_outputs(
     model: Model,
     inputs: np.ndarray,
     windows: np.ndarray | None = None,
@@ -90,7 +90,7 @@ def predict_with_heads(
     (n, samples, channels) the inputs were built from; its kind logits come back split."""
     if inputs.shape[0] == 0:
         return np.empty((0, len(model.targets))), {}
-    raw = kind_head_output(model, inputs, windows, batch_size)
+    raw = head_outputs(model, inputs, windows, batch_size)
     predicted = model.norm.unscale_targets(raw[REGRESSION_HEAD])
     experts = model.experts
     if experts is not None and kind is not None:

@@ -81,7 +81,7 @@ from antpoint.ml.kinds import (
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
 from antpoint.ml.parallel import Lanes, Task, balanced
-from antpoint.ml.predictor import REGRESSION_HEAD, kind_head_output
+from antpoint.ml.predictor import REGRESSION_HEAD, head_outputs
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
 from antpoint.ml.race import EXTENSION as RACE_EXTENSION
 from antpoint.ml.race_training import RACE_NETWORK, RaceConfig, fit_race_network, spall_windows
@@ -671,7 +671,7 @@ def temper_mixture(model: TrainedModel, part: dict[str, np.ndarray]) -> Temperat
     indices ``kind``: the validation part, which no network fitted) and store it in the
     model's experts section, with the fit (null, and T = 1, where the part has too few
     labelled windows). Returns the fit."""
-    raw = kind_head_output(model, build_inputs(part["x"], model.spec), part["x"])
+    raw = head_outputs(model, build_inputs(part["x"], model.spec), part["x"])
     fit = fit_temperature(raw[KIND_HEAD], part["kind"])
     section = model.extensions[EXPERTS_EXTENSION]
     section["temperature"] = fit.temperature if fit is not None else 1.0
