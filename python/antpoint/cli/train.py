@@ -62,7 +62,7 @@ Examples:
       --features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms
       --stop-on mse --experts --wear-expert-healthy
   (three draws of paper-robust with the frame mean among the features, the weights' moving
-  average and a wear expert that has learnt health: 10-12 min on 2 cores, docs/learning.md)
+  average and a wear expert that has learnt health: 9-12 min on 2 cores, docs/learning.md)
 
   antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts
       --workers 1
