@@ -241,12 +241,12 @@ def build_once(spec: DatasetSpec, path: Path, threads: int) -> Path:
     return path
 
 
-def _scores(y: np.ndarray, gru: np.ndarray, base: np.ndarray) -> dict:
+def _scores(y: np.ndarray, gru: np.ndarray, base: np.ndarray | None) -> dict:
     return {
         "n": int(y.size),
         "label_std_arcsec": float(np.std(y)) if y.size else None,
         "gru": {"r2": r2(y, gru), "rmse_arcsec": rmse(y, gru)},
-        "baseline": {"r2": r2(y, base), "rmse_arcsec": rmse(y, base)},
+        "baseline": None if base is None else {"r2": r2(y, base), "rmse_arcsec": rmse(y, base)},
     }
 
 
@@ -257,7 +257,8 @@ def scored_cases(sub: Subset, everything: bool) -> np.ndarray:
 
 
 def score(model, baseline, data: Dataset, everything: bool) -> dict:
-    """R^2 and RMSE per subset (every ok case, or the test split), and the kind accuracy."""
+    """R^2 and RMSE per subset (every ok case, or the test split), and the kind accuracy; of
+    the GRU alone where ``baseline`` is None."""
     out: dict = {"subsets": {}}
     true_k, pred_k = [], []
     heads = getattr(model, "fault_heads", None)
@@ -267,7 +268,7 @@ def score(model, baseline, data: Dataset, everything: bool) -> dict:
         y = sub.labels[idx, 0]
         inputs = build_inputs(x, model.spec)
         predicted, raw = predict_with_heads(model, inputs, windows=x)
-        base = baseline.predict(_flat(model, x, inputs))
+        base = None if baseline is None else baseline.predict(_flat(model, x, inputs))
         out["subsets"][name] = _scores(y, predicted[:, 0], base)
         if heads is not None and has_kind_labels(sub.all_labels):
             k = kind_labels(sub.fault_kind, sub.all_labels, heads.rule)[idx]

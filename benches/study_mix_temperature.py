@@ -27,11 +27,8 @@ from typing import Any
 from antpoint.dataset import load_spec
 from antpoint.ml.checkpoint import load_model, read_header
 from antpoint.ml.data import load_dataset, load_datasets
-from antpoint.ml.evaluate import r2
-from antpoint.ml.inputs import build_inputs
-from antpoint.ml.predictor import predict_with_heads
 from antpoint.ml.train import _pooled, temper_mixture
-from bench_generalisation import scored_cases, shifts
+from bench_generalisation import score, shifts
 
 #: The benchmark's line.
 GOAL = 0.95
@@ -55,16 +52,9 @@ def tempered_model(path: Path):
 
 
 def subset_r2(model, data, everything: bool) -> dict[str, float]:
-    """R² of the mixture per fault subset, as bench_generalisation.score gives it."""
-    out = {}
-    for name, sub in data.subsets.items():
-        if name == "S0":
-            continue
-        idx = scored_cases(sub, everything)
-        x = sub.signals[idx]
-        predicted, _ = predict_with_heads(model, build_inputs(x, model.spec), windows=x)
-        out[name] = r2(sub.labels[idx, 0], predicted[:, 0])
-    return out
+    """R² of the mixture per fault subset: bench_generalisation.score's, without a baseline."""
+    scores = score(model, None, data, everything)["subsets"]
+    return {name: s["gru"]["r2"] for name, s in scores.items() if name != "S0"}
 
 
 def main() -> None:

@@ -40,17 +40,13 @@ def test_an_untempered_checkpoint_gets_the_temperature_and_the_mixture_train_giv
     windows = np.concatenate([s.signals[s.test] for s in data.subsets.values()])
     inputs = build_inputs(windows, now.spec)
     np.testing.assert_allclose(model.predict_inputs(inputs), now.predict_inputs(inputs), rtol=1e-5)
+    # It scores each fault subset as the benchmark does: the mixture's R² on every case.
+    from antpoint.ml.evaluate import r2
 
-    # It scores each fault subset as the benchmark does (the baseline aside).
-    class NoBaseline:
-        def predict(self, x):
-            return np.zeros(len(x))
-
-    import bench_generalisation as bench  # loaded with the study, its sibling
-
-    for everything in (False, True):
-        scores = study.subset_r2(model, data, everything)
-        given = bench.score(model, NoBaseline(), data, everything)["subsets"]
-        assert set(scores) == {"S1", "S2", "S3"}
-        for name, value in scores.items():
-            assert value == given[name]["gru"]["r2"]
+    scores = study.subset_r2(model, data, everything=True)
+    assert set(scores) == {"S1", "S2", "S3"}
+    for name, value in scores.items():
+        sub = data.subsets[name]
+        every = np.sort(np.concatenate([sub.train, sub.test]))
+        predicted = model.predict_windows(sub.signals[every])[:, 0]
+        assert value == pytest.approx(r2(sub.labels[every, 0], predicted), rel=1e-12)

@@ -17,7 +17,7 @@ a record's, the argmax of its windows' mean probability, and every record figure
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -40,12 +40,7 @@ class TemperatureFit:
     log_loss_after: float
 
     def to_dict(self) -> dict[str, float | int]:
-        return {
-            "temperature": self.temperature,
-            "n": self.n,
-            "log_loss_before": self.log_loss_before,
-            "log_loss_after": self.log_loss_after,
-        }
+        return asdict(self)
 
 
 def log_loss(logits: np.ndarray, kinds: np.ndarray, temperature: float = 1.0) -> float:
