@@ -431,17 +431,19 @@ def main() -> None:
             )
     result["readings"] = readings
     for name, s in readings.items():
-        print(f'{name}: {s["windows"]} windows, RMSE {s["rmse_arcsec"]:.4f}", R² {s["r2"]:.4f}')
+        r2 = "-" if s["r2"] is None else f"{s['r2']:.4f}"
+        print(f'{name}: {s["windows"]} windows, RMSE {s["rmse_arcsec"]:.4f}", R² {r2}')
     if a.json:
-        a.json.write_text(dumps(result, indent=1))
+        a.json.write_text(dumps(result, indent=1)[0] + "\n")
 
 
 def _score(estimate: np.ndarray, label: np.ndarray, seconds: float) -> dict:
     err = estimate - label
+    spread = float(np.var(label))
     return {
         "windows": len(label),
         "rmse_arcsec": float(np.sqrt(np.mean(err**2))),
-        "r2": float(1.0 - np.mean(err**2) / np.var(label)),
+        "r2": float(1.0 - np.mean(err**2) / spread) if spread > 0 else None,  # one window: none
         "seconds": seconds,
     }
 

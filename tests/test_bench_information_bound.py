@@ -140,3 +140,22 @@ def test_the_search_reads_the_wear_of_a_window_knowing_nothing_of_the_case(study
 def test_a_spall_subset_is_refused_with_the_reason(study):
     with pytest.raises(SystemExit, match="moves the label without moving the window"):
         study.WearCases(tiny_spec(), "S1", threads=1, unknown=())
+
+
+def test_the_study_writes_its_figures_as_strict_json(study, worn, tmp_path, monkeypatch, capsys):
+    import json
+    import sys
+
+    _, path = worn
+    out = tmp_path / "bound.json"
+    argv = ["study", "--dataset", str(path), "--cases", "2", "--from-truth", "1",
+            "--unknown", "unbalance", "--threads", "1", "--json", str(out)]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", argv)
+    study.main()
+    r = json.loads(out.read_text())
+    assert r["windows"] == 2 and r["unknown"] == ["unbalance"]
+    assert set(r["observers"]) == {"the whole record", "below 500 Hz", "below 1000 Hz",
+                                   "below 2500 Hz", "the frame means"}  # fmt: skip
+    truth = r["readings"]["refined from the truth"]
+    assert truth["windows"] == 1 and truth["r2"] is None  # no spread to explain in one window
+    assert "the whole record" in capsys.readouterr().out
