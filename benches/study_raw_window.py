@@ -1,0 +1,220 @@
+"""Whether a network on the raw window reads a fault's axis error better than the GRU's expert.
+
+study_information_bound.py finds that a worn bearing's 20 ms window at SNR 0 dB holds its axis
+error to 0.02″ (R² 0.994 for an ideal reading, 0.958 for a physics search), where the GRU
+reads 0.14″; and that the information lies in the waveform between 200 Hz and 2.5 kHz, which
+the ten features per 5 ms frame keep little of (their frame means alone: R² 0.55). This study
+asks whether a network that sees the samples does better, with the kind given: one subset's
+windows, as each of the GRU's experts (``train --experts``) learns them.
+
+The network is the race network's convolutions (antpoint.ml.race: four 1-D convolutions over
+the window's samples, each channel's mean removed and divided by the window's RMS), pooled by
+mean and maximum, with what that normalisation removes given back to its head: each channel's
+log RMS and its mean over the window's RMS. It regresses the standardised axis error, Adam at
+1e-3 on a cosine to zero, batches of 128, the weights of the epoch with the lowest MSE on a
+tenth of the windows held out. It learns from the training split of each ``--train`` file
+(wear: the wear subset and the healthy one, as ``--wear-expert-healthy`` does), and is scored,
+beside the checkpoint's expert for the same kind and its mixture, on every case of the
+subset in each shifted dataset of the generalisation benchmark's ``--workdir``.
+
+Run: python benches/study_raw_window.py --train train.h5 [--train draw1.h5 ...]
+     --model robust.pt --workdir DIR [--shift-scale 0.25] [--subsets S3,S2,S1]
+     [--epochs 20] [--threads 2] [--seed 0] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import torch
+from torch import nn
+
+from antpoint.jsonsafe import dumps
+from antpoint.ml.race import CONV_LAYERS, HIDDEN, race_inputs
+
+LABEL = "total_arcsec"
+#: The subsets a kind's expert learns from, as ``train --experts --wear-expert-healthy``.
+LEARNS_FROM = {"S1": ("S1",), "S2": ("S2",), "S3": ("S0", "S3")}
+KIND = {"S1": "inner", "S2": "outer", "S3": "wear"}
+#: The shifts scored, by the generalisation benchmark's keys (its file names).
+SHIFTS = ("seed", "snr40", "snr30", "snr10", "snr0", "floor", "floor-only", "speed-25",
+          "speed-20", "speed-10", "speed+10", "speed+20", "speed+25")  # fmt: skip
+
+
+def level_inputs(windows: np.ndarray) -> np.ndarray:
+    """(n, 2 channels): what race_inputs removes, for the head: each channel's log RMS (of the
+    window less its mean) and its mean over the window's RMS."""
+    x = np.asarray(windows, dtype=np.float64)
+    mean = x.mean(axis=1)
+    z = x - mean[:, None, :]
+    rms_c = np.sqrt((z**2).mean(axis=1))
+    rms = np.sqrt((z**2).mean(axis=(1, 2)))[:, None]
+    tiny = np.finfo(float).tiny
+    return np.concatenate([np.log(rms_c + tiny), mean / (rms + tiny)], axis=1)
+
+
+class RawNet(nn.Module):
+    """The race network's convolutions, a regression head that also reads the level inputs."""
+
+    def __init__(self, n_channels: int):
+        super().__init__()
+        layers: list[nn.Module] = []
+        c_in = n_channels
+        for c_out, kernel, stride in CONV_LAYERS:
+            layers += [nn.Conv1d(c_in, c_out, kernel, stride=stride, padding=kernel // 2)]
+            layers += [nn.ReLU()]
+            c_in = c_out
+        self.features = nn.Sequential(*layers)
+        self.head = nn.Sequential(
+            nn.Linear(2 * c_in + 2 * n_channels, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 1)
+        )
+
+    def forward(self, x: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
+        z = self.features(x)
+        return self.head(torch.cat([z.mean(dim=2), z.amax(dim=2), level], dim=1))[:, 0]
+
+
+class RawReader:
+    """A trained RawNet with its standardisations: windows in, axis error (arcsec) out."""
+
+    def __init__(self, net: RawNet, level_mean, level_sd, y_mean: float, y_sd: float):
+        self.net, self.level_mean, self.level_sd = net, level_mean, level_sd
+        self.y_mean, self.y_sd = y_mean, y_sd
+
+    def inputs(self, windows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        level = (level_inputs(windows) - self.level_mean) / self.level_sd
+        return torch.from_numpy(race_inputs(windows)), torch.from_numpy(level.astype(np.float32))
+
+    def predict(self, windows: np.ndarray, batch: int = 2048) -> np.ndarray:
+        self.net.eval()
+        out = []
+        with torch.no_grad():
+            for i in range(0, len(windows), batch):
+                out.append(self.net(*self.inputs(windows[i : i + batch])).numpy())
+        return np.concatenate(out).astype(float) * self.y_sd + self.y_mean
+
+
+def windows_of(path: Path, subsets: tuple[str, ...], part: str | None) -> tuple:
+    """The ok windows and labels of ``subsets`` of a dataset file: one split part, or all."""
+    xs, ys = [], []
+    with h5py.File(path, "r") as f:
+        for name in subsets:
+            if name not in f:
+                continue
+            g = f[name]
+            if part is None:
+                idx = np.arange(len(g["status"]))
+            else:
+                idx = np.sort(g["split"][part][()])
+            idx = idx[g["status"][()][idx] == 0]
+            xs.append(g["signals"][()][idx])
+            ys.append(g["labels"][LABEL][()][idx])
+    if not xs:
+        raise SystemExit(f"{path}: none of {', '.join(subsets)} in it")
+    return np.concatenate(xs), np.concatenate(ys)
+
+
+def train(x: np.ndarray, y: np.ndarray, epochs: int, seed: int, log=print) -> RawReader:
+    """A RawReader learnt from windows ``x`` and labels ``y`` (a tenth held out)."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    level = level_inputs(x)
+    reader = RawReader(
+        RawNet(x.shape[2]), level.mean(0), level.std(0) + 1e-9, float(y.mean()), float(y.std())
+    )
+    order = rng.permutation(len(y))
+    held, fit = order[: max(1, len(y) // 10)], order[max(1, len(y) // 10) :]
+    xt, lt = reader.inputs(x)
+    yt = torch.from_numpy(((y - reader.y_mean) / reader.y_sd).astype(np.float32))
+    opt = torch.optim.Adam(reader.net.parameters(), lr=1e-3)
+    steps = epochs * -(-len(fit) // 128)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
+    best, state = np.inf, None
+    for epoch in range(epochs):
+        t0 = time.perf_counter()
+        reader.net.train()
+        for i in range(0, len(fit), 128):
+            b = torch.from_numpy(fit[i : i + 128])
+            loss = ((reader.net(xt[b], lt[b]) - yt[b]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+        mse = float(np.mean((reader.predict(x[held]) - y[held]) ** 2))
+        if mse < best:
+            best, state = mse, {k: v.clone() for k, v in reader.net.state_dict().items()}
+        log(f"  epoch {epoch + 1}: held-out RMSE {np.sqrt(mse):.4f}\" "
+            f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
+        fit = fit[rng.permutation(len(fit))]
+    assert state is not None
+    reader.net.load_state_dict(state)
+    return reader
+
+
+def scores(predicted: np.ndarray, y: np.ndarray) -> dict:
+    err = predicted - y
+    return {"r2": float(1 - np.mean(err**2) / np.var(y)), "rmse": float(np.sqrt(np.mean(err**2)))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--train", action="append", type=Path, required=True)
+    ap.add_argument("--model", type=Path, required=True)
+    ap.add_argument("--workdir", type=Path, required=True)
+    ap.add_argument("--shift-scale", type=float, default=0.25)
+    ap.add_argument("--subsets", default="S3,S2,S1")
+    ap.add_argument("--epochs", type=int, default=20)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args()
+    torch.set_num_threads(a.threads)
+    subsets = [s for s in a.subsets.split(",") if s]
+    if any(s not in KIND for s in subsets):
+        raise SystemExit(f"--subsets: expected some of {', '.join(KIND)}, got {a.subsets!r}")
+
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.inputs import build_inputs
+
+    model = load_model(a.model)
+    if model.experts is None:
+        raise SystemExit(f"{a.model}: a model with experts (train --experts) is compared")
+    target = model.target_index(LABEL)
+    result: dict = {"model": str(a.model), "train": [str(p) for p in a.train], "subsets": {}}
+    for name in subsets:
+        parts = [windows_of(p, LEARNS_FROM[name], "train") for p in a.train]
+        x = np.concatenate([p[0] for p in parts])
+        y = np.concatenate([p[1] for p in parts])
+        print(f"{name} ({KIND[name]}): the raw network learns from {len(y)} windows", flush=True)
+        t0 = time.perf_counter()
+        reader = train(x, y, a.epochs, a.seed, log=lambda m: print(m, flush=True))
+        rows = {"train_seconds": time.perf_counter() - t0, "windows": len(y), "shifts": {}}
+        print("| shift | raw network R² (RMSE) | GRU expert, kind given | the mixture |")
+        print("|---|---|---|---|")
+        for key in SHIFTS:
+            path = a.workdir / f"shift_{key}_s{a.shift_scale:g}.h5"
+            if not path.exists():
+                continue
+            xs, ys = windows_of(path, (name,), None)
+            given = model.experts.given(KIND[name], build_inputs(xs, model.spec))[:, target]
+            row = {
+                "raw": scores(reader.predict(xs), ys),
+                "expert": scores(given, ys),
+                "mixture": scores(model.predict_windows(xs)[:, target], ys),
+                "cases": len(ys),
+            }
+            rows["shifts"][key] = row
+            print(f"| {key} | " + " | ".join(f"{row[k]['r2']:.4f} ({row[k]['rmse']:.4f}\")"
+                                             for k in ("raw", "expert", "mixture")) + " |",
+                  flush=True)  # fmt: skip
+        result["subsets"][name] = rows
+    if a.json:
+        a.json.write_text(dumps(result, indent=1)[0] + "\n")
+
+
+if __name__ == "__main__":
+    main()
