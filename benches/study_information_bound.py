@@ -59,7 +59,13 @@ from antpoint.dataset.spec import DatasetSpec, spec_from_toml
 from antpoint.dataset.visibility import cut_records
 from antpoint.jsonsafe import dumps
 from antpoint.physics.axis import axis_error
-from antpoint.physics.simulate import DOF_NAMES, native_case, noise_variance, simulate_batch
+from antpoint.physics.simulate import (
+    DOF_NAMES,
+    STANDARD_GRAVITY,
+    native_case,
+    noise_variance,
+    simulate_batch,
+)
 
 #: Central-difference steps, in each parameter's own unit; the core's fixed RK4 step makes a
 #: smaller step resolve its rounding, a larger one the curvature (both checked: ``step_check``).
@@ -310,7 +316,7 @@ def fit(cases: WearCases, y: np.ndarray, p: dict, start: int, noise: tuple, x0=N
 def window_noise(y: np.ndarray, snr_db: float | None, floor_g: float | None) -> np.ndarray:
     """(channels,) the noise variance a reading infers from the noisy window ``y`` and the
     SNR and floor it is told: the window's variance is the clean record's plus the noise's."""
-    floor = noise_variance(np.zeros((2, y.shape[1])), None, floor_g)[0]
+    floor = np.full(y.shape[1], ((floor_g or 0.0) * STANDARD_GRAVITY) ** 2)
     if snr_db is None:
         return np.maximum(floor, 1e-300)
     relative = np.maximum(y.var(axis=0) - floor, 0.0) / (1.0 + 10.0 ** (snr_db / 10.0))

@@ -159,3 +159,16 @@ def test_the_study_writes_its_figures_as_strict_json(study, worn, tmp_path, monk
     truth = r["readings"]["refined from the truth"]
     assert truth["windows"] == 1 and truth["r2"] is None  # no spread to explain in one window
     assert "the whole record" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("snr_db, floor_g", [(0.0, None), (10.0, None), (20.0, 5e-5), (None, 5e-5)])
+def test_the_search_weighs_each_channel_by_the_noise_the_spec_adds(study, snr_db, floor_g):
+    # The window's variance is the clean record's plus the noise's; told the SNR and the
+    # floor, the reading recovers the noise's variance that noise_variance gives.
+    from antpoint.physics.simulate import noise_variance
+
+    rng = np.random.default_rng(4)
+    clean = rng.normal(size=(200_000, 2)) * np.array([0.02, 0.5])
+    expected = noise_variance(clean, snr_db, floor_g)[0]
+    noisy = clean + rng.normal(size=clean.shape) * np.sqrt(expected)
+    np.testing.assert_allclose(study.window_noise(noisy, snr_db, floor_g), expected, rtol=0.02)
