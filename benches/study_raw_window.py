@@ -34,7 +34,8 @@ import torch
 from torch import nn
 
 from antpoint.jsonsafe import dumps
-from antpoint.ml.race import CONV_LAYERS, HIDDEN, race_inputs
+from antpoint.ml.race import HIDDEN, race_inputs
+from antpoint.ml.race_training import conv_stack
 
 LABEL = "total_arcsec"
 #: The subsets a kind's expert learns from, as ``train --experts --wear-expert-healthy``.
@@ -62,15 +63,9 @@ class RawNet(nn.Module):
 
     def __init__(self, n_channels: int):
         super().__init__()
-        layers: list[nn.Module] = []
-        c_in = n_channels
-        for c_out, kernel, stride in CONV_LAYERS:
-            layers += [nn.Conv1d(c_in, c_out, kernel, stride=stride, padding=kernel // 2)]
-            layers += [nn.ReLU()]
-            c_in = c_out
-        self.features = nn.Sequential(*layers)
+        self.features, c_out = conv_stack(n_channels)
         self.head = nn.Sequential(
-            nn.Linear(2 * c_in + 2 * n_channels, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 1)
+            nn.Linear(2 * c_out + 2 * n_channels, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 1)
         )
 
     def forward(self, x: torch.Tensor, level: torch.Tensor) -> torch.Tensor:

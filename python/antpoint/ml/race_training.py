@@ -42,19 +42,25 @@ class RaceConfig:
             raise ConfigError(f"--race-epochs: need at least 1, got {self.epochs}")
 
 
+def conv_stack(n_channels: int) -> tuple[nn.Sequential, int]:
+    """The race network's convolutions (``CONV_LAYERS``, each followed by a ReLU) and the
+    number of channels they give."""
+    layers: list[nn.Module] = []
+    c_in = n_channels
+    for c_out, kernel, stride in CONV_LAYERS:
+        layers += [nn.Conv1d(c_in, c_out, kernel, stride=stride, padding=kernel // 2)]
+        layers += [nn.ReLU()]
+        c_in = c_out
+    return nn.Sequential(*layers), c_in
+
+
 class RaceNet(nn.Module):
     """The race network of antpoint.ml.race, in torch (the same weight names)."""
 
     def __init__(self, n_channels: int):
         super().__init__()
-        layers: list[nn.Module] = []
-        c_in = n_channels
-        for c_out, kernel, stride in CONV_LAYERS:
-            layers += [nn.Conv1d(c_in, c_out, kernel, stride=stride, padding=kernel // 2)]
-            layers += [nn.ReLU()]
-            c_in = c_out
-        self.features = nn.Sequential(*layers)
-        self.head = nn.Sequential(nn.Linear(2 * c_in, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 2))
+        self.features, c_out = conv_stack(n_channels)
+        self.head = nn.Sequential(nn.Linear(2 * c_out, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 2))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         z = self.features(x)
