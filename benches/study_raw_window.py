@@ -17,9 +17,15 @@ tenth of the windows held out. It learns from the training split of each ``--tra
 beside the checkpoint's expert for the same kind and its mixture, on every case of the
 subset in each shifted dataset of the generalisation benchmark's ``--workdir``.
 
+``--mixture`` then asks what the benchmark's rows would be with the raw networks as the
+experts of their kinds: the checkpoint's own mixture (its pooled network, tempered kind
+probabilities and other experts, checked against its own prediction) with each raw network's
+answer in place of its kind's expert, scored per subset on every shift and on the training
+files' own test split, as bench_generalisation.py scores them.
+
 Run: python benches/study_raw_window.py --train train.h5 [--train draw1.h5 ...]
      --model robust.pt --workdir DIR [--shift-scale 0.25] [--subsets S3,S2,S1]
-     [--epochs 20] [--threads 2] [--seed 0] [--json out.json]
+     [--epochs 20] [--threads 2] [--seed 0] [--mixture] [--json out.json]
 """
 
 from __future__ import annotations
@@ -155,6 +161,58 @@ def scores(predicted: np.ndarray, y: np.ndarray) -> dict:
     return {"r2": float(1 - np.mean(err**2) / np.var(y)), "rmse": float(np.sqrt(np.mean(err**2)))}
 
 
+def mixture(model, windows: np.ndarray, answers: dict[str, np.ndarray]) -> np.ndarray:
+    """(n,) the model's mixture of its experts (antpoint.ml.experts) for ``windows``, with the
+    answers of some kinds, ``{kind: (n,)}``, in place of those experts': the pooled network plus
+    each kind's tempered probability times its expert's difference from it."""
+    from antpoint.ml.gru import REGRESSION_HEAD
+    from antpoint.ml.inputs import build_inputs
+    from antpoint.ml.kinds import KIND_HEAD, KINDS
+    from antpoint.ml.predictor import head_outputs
+    from antpoint.ml.temperature import tempered
+
+    target = model.target_index(LABEL)
+    inputs = build_inputs(windows, model.spec)
+    raw = head_outputs(model, inputs, windows)
+    pooled = model.norm.unscale_targets(raw[REGRESSION_HEAD])[:, target]
+    p = tempered(raw[KIND_HEAD], model.experts.temperature)
+    out = pooled.copy()
+    for kind, expert in model.experts.experts.items():
+        answer = answers.get(kind)
+        if answer is None:
+            answer = expert.predict(inputs)[:, target]
+        out += p[:, KINDS.index(kind)] * (answer - pooled)
+    return out
+
+
+def mixture_rows(model, readers: dict[str, RawReader], a: argparse.Namespace) -> dict:
+    """Each shift's (and the training files' own test split's) R² per fault subset, of the
+    model's mixture as it is and with the raw networks in place of their kinds' experts."""
+    sources = {"own": [(p, "test") for p in a.train]}
+    for key in SHIFTS:
+        path = a.workdir / f"shift_{key}_s{a.shift_scale:g}.h5"
+        if path.exists():
+            sources[key] = [(path, None)]
+    rows: dict = {}
+    print("\n| shift | " + " | ".join(f"{s} now | {s} raw" for s in KIND) + " |")
+    print("|---|" + "---|---|" * len(KIND))
+    for key, files in sources.items():
+        row = {}
+        for name in KIND:
+            parts = [windows_of(path, (name,), part) for path, part in files]
+            x, y = np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
+            now = mixture(model, x, {})
+            check = model.predict_windows(x)[:, model.target_index(LABEL)]
+            if not np.allclose(now, check, rtol=1e-6, atol=1e-6 * float(np.ptp(y))):
+                raise SystemExit("the mixture computed here is not the model's own")
+            raw = mixture(model, x, {KIND[k]: r.predict(x) for k, r in readers.items()})
+            row[name] = {"now": scores(now, y), "raw": scores(raw, y), "cases": len(y)}
+        rows[key] = row
+        cells = [f"{row[s]['now']['r2']:.4f} | {row[s]['raw']['r2']:.4f}" for s in KIND]
+        print(f"| {key} | " + " | ".join(cells) + " |", flush=True)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--train", action="append", type=Path, required=True)
@@ -166,6 +224,11 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path)
+    ap.add_argument(
+        "--mixture",
+        action="store_true",
+        help="also score the model's mixture with the raw networks in place of their experts",
+    )
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     subsets = [s for s in a.subsets.split(",") if s]
@@ -180,6 +243,7 @@ def main() -> None:
         raise SystemExit(f"{a.model}: a model with experts (train --experts) is compared")
     target = model.target_index(LABEL)
     result: dict = {"model": str(a.model), "train": [str(p) for p in a.train], "subsets": {}}
+    readers: dict[str, RawReader] = {}
     for name in subsets:
         parts = [windows_of(p, LEARNS_FROM[name], "train") for p in a.train]
         x = np.concatenate([p[0] for p in parts])
@@ -207,6 +271,9 @@ def main() -> None:
                                              for k in ("raw", "expert", "mixture")) + " |",
                   flush=True)  # fmt: skip
         result["subsets"][name] = rows
+        readers[name] = reader
+    if a.mixture:
+        result["mixture"] = mixture_rows(model, readers, a)
     if a.json:
         a.json.write_text(dumps(result, indent=1)[0] + "\n")
 

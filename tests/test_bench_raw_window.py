@@ -55,21 +55,29 @@ def test_a_training_is_the_same_for_the_same_seed(study):
     np.testing.assert_array_equal(a.predict(x[:20]), b.predict(x[:20]))
 
 
-def test_the_study_scores_the_raw_network_beside_the_expert_and_the_mixture(
-    study, kind_dataset, tmp_path, monkeypatch
-):
-    from antpoint.ml.checkpoint import load_model, save_model
+@pytest.fixture(scope="module")
+def expert_checkpoint(kind_dataset, tmp_path_factory):
+    """A checkpoint with experts, trained briefly on the kind dataset."""
+    from antpoint.ml.checkpoint import save_model
     from antpoint.ml.data import load_dataset
     from antpoint.ml.train import TrainConfig, train
 
-    data = load_dataset(kind_dataset)
     config = TrainConfig(epochs=2, patience=2, seed=0, threads=1, experts=True)
-    model_path = save_model(train(data, config), tmp_path / "experts.pt")
+    path = tmp_path_factory.mktemp("raw") / "experts.pt"
+    return save_model(train(load_dataset(kind_dataset), config), path)
+
+
+def test_the_study_scores_the_raw_network_beside_the_expert_and_the_mixture(
+    study, kind_dataset, expert_checkpoint, tmp_path, monkeypatch
+):
+    from antpoint.ml.checkpoint import load_model
+
+    model_path = expert_checkpoint
     shutil.copy(kind_dataset, tmp_path / "shift_seed_s0.25.h5")  # one shifted dataset
     out = tmp_path / "raw.json"
     argv = ["study", "--train", str(kind_dataset), "--model", str(model_path), "--workdir",
             str(tmp_path), "--subsets", "S3", "--epochs", "1", "--threads", "1",
-            "--json", str(out)]  # fmt: skip
+            "--mixture", "--json", str(out)]  # fmt: skip
     monkeypatch.setattr(sys, "argv", argv)
     study.main()
     r = json.loads(out.read_text())
@@ -83,3 +91,32 @@ def test_the_study_scores_the_raw_network_beside_the_expert_and_the_mixture(
     given = model.experts.given("wear", build_inputs(x, model.spec))[:, 0]
     assert row["expert"] == study.scores(given, y)
     assert row["cases"] == len(y)
+    # The mixture as the model gives it, and with the raw wear network as its wear expert.
+    mixed = r["mixture"]["seed"]["S3"]
+    assert mixed["now"] == study.scores(model.predict_windows(x)[:, 0], y)
+    assert mixed["raw"] != mixed["now"]
+    assert set(r["mixture"]) == {"own", "seed"}
+
+
+def test_a_raw_answer_replaces_its_kinds_expert_in_the_mixture(
+    study, kind_dataset, expert_checkpoint
+):
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.inputs import build_inputs
+
+    model = load_model(expert_checkpoint)
+    x, _ = study.windows_of(kind_dataset, ("S1", "S2", "S3"), None)
+    inputs = build_inputs(x, model.spec)
+    # Each expert's own answer given in its place: the model's mixture.
+    own = {k: e.predict(inputs)[:, 0] for k, e in model.experts.experts.items()}
+    np.testing.assert_allclose(study.mixture(model, x, own), model.predict_windows(x)[:, 0])
+    # A wear answer 1 arcsec higher moves each window by its tempered wear probability.
+    from antpoint.ml.kinds import KIND_HEAD, KINDS
+    from antpoint.ml.predictor import head_outputs
+    from antpoint.ml.temperature import tempered
+
+    p_wear = tempered(head_outputs(model, inputs, x)[KIND_HEAD], model.experts.temperature)[
+        :, KINDS.index("wear")
+    ]
+    moved = study.mixture(model, x, {"wear": own["wear"] + 1.0}) - study.mixture(model, x, {})
+    np.testing.assert_allclose(moved, p_wear, atol=1e-9)
