@@ -165,6 +165,7 @@ def mixture(model, windows: np.ndarray, answers: dict[str, np.ndarray]) -> np.nd
     """(n,) the model's mixture of its experts (antpoint.ml.experts) for ``windows``, with the
     answers of some kinds, ``{kind: (n,)}``, in place of those experts': the pooled network plus
     each kind's tempered probability times its expert's difference from it."""
+    from antpoint.ml.experts import SKIP_WEIGHT
     from antpoint.ml.gru import REGRESSION_HEAD
     from antpoint.ml.inputs import build_inputs
     from antpoint.ml.kinds import KIND_HEAD, KINDS
@@ -181,7 +182,9 @@ def mixture(model, windows: np.ndarray, answers: dict[str, np.ndarray]) -> np.nd
         answer = answers.get(kind)
         if answer is None:
             answer = expert.predict(inputs)[:, target]
-        out += p[:, KINDS.index(kind)] * (answer - pooled)
+        w = p[:, KINDS.index(kind)]
+        w = np.where(w >= SKIP_WEIGHT, w, 0.0)  # as the model skips an expert
+        out += w * (answer - pooled)
     return out
 
 
@@ -203,8 +206,9 @@ def mixture_rows(model, readers: dict[str, RawReader], a: argparse.Namespace) ->
             x, y = np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
             now = mixture(model, x, {})
             check = model.predict_windows(x)[:, model.target_index(LABEL)]
-            if not np.allclose(now, check, rtol=1e-6, atol=1e-6 * float(np.ptp(y))):
-                raise SystemExit("the mixture computed here is not the model's own")
+            if not np.allclose(now, check, rtol=1e-6, atol=1e-9):
+                off = float(np.abs(now - check).max())
+                raise SystemExit(f"the mixture computed here is not the model's own ({off:.3g}″)")
             raw = mixture(model, x, {KIND[k]: r.predict(x) for k, r in readers.items()})
             row[name] = {"now": scores(now, y), "raw": scores(raw, y), "cases": len(y)}
         rows[key] = row
