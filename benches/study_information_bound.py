@@ -58,6 +58,7 @@ from antpoint.dataset.sampling import case_parameters
 from antpoint.dataset.spec import DatasetSpec, spec_from_toml
 from antpoint.dataset.visibility import cut_records
 from antpoint.jsonsafe import dumps
+from antpoint.ml.evaluate import r2, rmse
 from antpoint.physics.axis import axis_error
 from antpoint.physics.simulate import (
     DOF_NAMES,
@@ -437,21 +438,15 @@ def main() -> None:
             )
     result["readings"] = readings
     for name, s in readings.items():
-        r2 = "-" if s["r2"] is None else f"{s['r2']:.4f}"
-        print(f'{name}: {s["windows"]} windows, RMSE {s["rmse_arcsec"]:.4f}", R² {r2}')
+        print(f'{name}: {s["windows"]} windows, RMSE {s["rmse_arcsec"]:.4f}", R² {s["r2"]:.4f}')
     if a.json:
         a.json.write_text(dumps(result, indent=1)[0] + "\n")
 
 
 def _score(estimate: np.ndarray, label: np.ndarray, seconds: float) -> dict:
-    err = estimate - label
-    spread = float(np.var(label))
-    return {
-        "windows": len(label),
-        "rmse_arcsec": float(np.sqrt(np.mean(err**2))),
-        "r2": float(1.0 - np.mean(err**2) / spread) if spread > 0 else None,  # one window: none
-        "seconds": seconds,
-    }
+    # R² is NaN (null in the JSON) for one window: no spread to explain.
+    return {"windows": len(label), "rmse_arcsec": rmse(label, estimate),
+            "r2": r2(label, estimate), "seconds": seconds}  # fmt: skip
 
 
 if __name__ == "__main__":

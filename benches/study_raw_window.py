@@ -34,14 +34,16 @@ import argparse
 import time
 from pathlib import Path
 
-import h5py
 import numpy as np
 import torch
 from torch import nn
 
 from antpoint.jsonsafe import dumps
+from antpoint.ml.data import load_dataset
+from antpoint.ml.evaluate import r2, rmse
 from antpoint.ml.race import HIDDEN, race_inputs
 from antpoint.ml.race_training import conv_stack
+from bench_generalisation import scored_cases
 
 LABEL = "total_arcsec"
 #: The subsets a kind's expert learns from, as ``train --experts --wear-expert-healthy``.
@@ -100,23 +102,19 @@ class RawReader:
 
 
 def windows_of(path: Path, subsets: tuple[str, ...], part: str | None) -> tuple:
-    """The ok windows and labels of ``subsets`` of a dataset file: one split part, or all."""
-    xs, ys = [], []
-    with h5py.File(path, "r") as f:
-        for name in subsets:
-            if name not in f:
-                continue
-            g = f[name]
-            if part is None:
-                idx = np.arange(len(g["status"]))
-            else:
-                idx = np.sort(g["split"][part][()])
-            idx = idx[g["status"][()][idx] == 0]
-            xs.append(g["signals"][()][idx])
-            ys.append(g["labels"][LABEL][()][idx])
-    if not xs:
+    """The windows and labels of ``subsets`` of a dataset file: one split part (``train``,
+    ``test``), or every ok case (None), as bench_generalisation.py scores a shifted dataset."""
+    data = load_dataset(path)
+    chosen = [data.subsets[name] for name in subsets if name in data.subsets]
+    if not chosen:
         raise SystemExit(f"{path}: none of {', '.join(subsets)} in it")
-    return np.concatenate(xs), np.concatenate(ys)
+    picked = [
+        scored_cases(s, everything=True) if part is None else getattr(s, part) for s in chosen
+    ]
+    return (
+        np.concatenate([s.signals[i] for s, i in zip(chosen, picked)]),
+        np.concatenate([s.labels[i, 0] for s, i in zip(chosen, picked)]),
+    )
 
 
 def train(x: np.ndarray, y: np.ndarray, epochs: int, seed: int, log=print) -> RawReader:
@@ -157,8 +155,7 @@ def train(x: np.ndarray, y: np.ndarray, epochs: int, seed: int, log=print) -> Ra
 
 
 def scores(predicted: np.ndarray, y: np.ndarray) -> dict:
-    err = predicted - y
-    return {"r2": float(1 - np.mean(err**2) / np.var(y)), "rmse": float(np.sqrt(np.mean(err**2)))}
+    return {"r2": r2(y, predicted), "rmse": rmse(y, predicted)}
 
 
 def mixture(model, windows: np.ndarray, answers: dict[str, np.ndarray]) -> np.ndarray:
