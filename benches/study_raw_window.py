@@ -39,10 +39,10 @@ import torch
 from torch import nn
 
 from antpoint.jsonsafe import dumps
+from antpoint.ml.conv_training import conv_stack
 from antpoint.ml.data import load_dataset
 from antpoint.ml.evaluate import r2, rmse
 from antpoint.ml.race import HIDDEN, race_inputs
-from antpoint.ml.race_training import conv_stack
 from bench_generalisation import scored_cases
 
 LABEL = "total_arcsec"

@@ -26,7 +26,7 @@ class _Constant:
     def __init__(self, value: float):
         self.value = value
 
-    def predict(self, inputs: np.ndarray) -> np.ndarray:
+    def predict(self, inputs: np.ndarray, windows: np.ndarray | None = None) -> np.ndarray:
         return np.full((inputs.shape[0], 1), self.value)
 
 
@@ -51,7 +51,7 @@ def test_an_expert_runs_only_on_the_windows_its_kind_weighs_in():
     class Counting(_Constant):
         rows = 0
 
-        def predict(self, inputs):
+        def predict(self, inputs, windows=None):
             Counting.rows += inputs.shape[0]
             return super().predict(inputs)
 

@@ -95,6 +95,7 @@ BOUNDS: dict[str, Bound] = {
     "epochs": Bound("a number of epochs", 1, 100_000, integer=True),
     "race-epochs": Bound("a number of epochs", 1, 100_000, integer=True),
     "expert-epochs": Bound("a number of epochs", 1, 100_000, integer=True),
+    "raw-expert-epochs": Bound("a number of epochs", 1, 100_000, integer=True),
     "patience": Bound("a number of epochs", 1, 100_000, integer=True),
     "batch-size": Bound("a number of cases", 1, 1_000_000, integer=True),
     "hidden": Bound("a number of GRU units", 1, 4096, integer=True),

@@ -99,7 +99,9 @@ def info(
         (
             "experts",
             ", ".join(
-                f"{k} ({', '.join(v)}; {_expert_interval(out['expert_intervals'].get(k))})"
+                f"{k} ({', '.join(v)}; "
+                f"{'raw window; ' * (out['expert_networks'].get(k) == 'raw_window')}"
+                f"{_expert_interval(out['expert_intervals'].get(k))})"
                 for k, v in out["experts"].items()
             )
             or "-",

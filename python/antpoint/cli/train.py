@@ -40,7 +40,7 @@ from antpoint.cli.options import (
     echo_json,
 )
 from antpoint.errors import ConfigError
-from antpoint.ml.info import mix_temperature, race_summary
+from antpoint.ml.info import expert_networks, mix_temperature, race_summary
 
 EXAMPLES_TRAIN = """
 Examples:
@@ -63,6 +63,11 @@ Examples:
       --stop-on mse --experts --wear-expert-healthy
   (three draws of paper-robust with the frame mean among the features, the weights' moving
   average and a wear expert that has learnt health: 9-12 min on 2 cores, docs/learning.md)
+
+  antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20
+      --features ap10-v2 --average-epochs 2 --out robust4.pt --threads 1 --log-rms
+      --stop-on mse --experts --wear-expert-healthy --raw-experts wear,outer
+  (the same, with networks on the raw window as the wear and outer experts)
 
   antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts
       --workers 1
@@ -119,6 +124,24 @@ def train_command(
             "expert that has seen health (docs/learning.md).",
         ),
     ] = False,
+    raw_experts: Annotated[
+        str | None,
+        typer.Option(
+            "--raw-experts",
+            help="With --experts: the kinds (a comma list of inner, outer, wear) whose expert "
+            "reads the window's samples, a 1-D CNN, in place of the features' GRU: better "
+            "wear and outer spalls under noise (docs/learning.md). Trains on the CPU.",
+            show_default=False,
+        ),
+    ] = None,
+    raw_expert_epochs: Annotated[
+        int | None,
+        typer.Option(
+            "--raw-expert-epochs",
+            help="Epochs of each raw-window expert (cosine schedule; default: 10).",
+            show_default=False,
+        ),
+    ] = None,
     temper_mix: Annotated[
         bool,
         typer.Option(
@@ -271,8 +294,10 @@ def train_command(
         ("hidden", hidden),
         ("race-epochs", race_epochs),
         ("expert-epochs", expert_epochs),
+        ("raw-expert-epochs", raw_expert_epochs),
     ):
         check_number(name, value)
+    raw_kinds = raw_experts_argument(raw_experts, raw_expert_epochs)
     for name, weight in (("--kind-weight", kind_weight), ("--width-weight", width_weight)):
         if not 0.0 <= weight <= 1e3:
             raise ConfigError(f"{name} {weight:g}: expected a weight from 0 to 1000")
@@ -284,6 +309,7 @@ def train_command(
     from antpoint.ml.checkpoint import save_model
     from antpoint.ml.data import TRAINING_COPIES, WORKER_BYTES, WORKER_COPIES, load_datasets
     from antpoint.ml.experts import EXPERT_KINDS
+    from antpoint.ml.raw_expert_training import RawExpertConfig
     from antpoint.ml.train import (
         BatchReport,
         EpochReport,
@@ -321,6 +347,10 @@ def train_command(
         expert_epochs=expert_epochs,
         wear_expert_healthy=wear_expert_healthy,
         temper_mix=temper_mix,
+        raw_experts=raw_kinds,
+        raw_expert_epochs=(
+            RawExpertConfig.epochs if raw_expert_epochs is None else raw_expert_epochs
+        ),
         # By default one process per network that can train beside the main one (each expert
         # the dataset may give, the race network), while the cores last; the training takes
         # no more than it has such networks (train.worker_count).
@@ -469,6 +499,7 @@ def train_command(
                 kind: info["subsets"]
                 for kind, info in model.extensions.get("experts", {}).get("kinds", {}).items()
             },
+            "expert_networks": expert_networks(model.extensions.get("experts")),
             "mix_temperature": mix_temperature(model.extensions.get("experts")),
             "race": _race_json(model.extensions, t.get("race")),
         }
@@ -506,7 +537,27 @@ def _experts_text(extensions: dict) -> str:
     kinds = extensions.get("experts", {}).get("kinds", {})
     if not kinds:
         return "none"
-    return ", ".join(f"{k} ({', '.join(v['subsets'])})" for k, v in kinds.items())
+    networks = expert_networks(extensions.get("experts"))
+    return ", ".join(
+        f"{k} ({', '.join(v['subsets'])}{'; raw window' * (networks[k] == 'raw_window')})"
+        for k, v in kinds.items()
+    )
+
+
+def raw_experts_argument(text: str | None, epochs: int | None) -> tuple[str, ...]:
+    """``--raw-experts wear,outer`` as the kinds, in their order; ``--raw-expert-epochs``
+    needs it."""
+    if text is None:
+        if epochs is not None:
+            raise ConfigError(
+                "--raw-expert-epochs: only the raw-window experts read it; add --raw-experts, "
+                "or drop --raw-expert-epochs"
+            )
+        return ()
+    kinds = tuple(k.strip() for k in text.split(","))
+    if not all(kinds):
+        raise ConfigError(f"--raw-experts {text!r}: give kinds such as wear,outer")
+    return kinds
 
 
 def _race_json(extensions: dict, verdict: dict | None) -> dict | None:

@@ -37,6 +37,7 @@ stores both in the model's extensions.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -251,7 +252,12 @@ def non_negative_targets(model: Any) -> np.ndarray:
 
 
 def axis_target(model: Any) -> str:
-    return "total_arcsec" if "total_arcsec" in model.targets else model.targets[0]
+    return axis_target_of(model.targets)
+
+
+def axis_target_of(targets: Sequence[str]) -> str:
+    """The target an interval is fitted for: the total axis error, or else the first."""
+    return "total_arcsec" if "total_arcsec" in targets else targets[0]
 
 
 def fit_intervals(
@@ -277,15 +283,34 @@ def calibrate(
 
     if not calibration_windows.shape[0]:
         return None
-    name = axis_target(model)
-    j = model.targets.index(name)
     inputs = build_inputs(calibration_windows, model.spec)
-    predicted = model.predict_inputs(inputs, windows=calibration_windows)[:, j]
-    clip = bool(non_negative_targets(model)[j])
-    if clip:
-        predicted = np.maximum(predicted, 0.0)
-    features = model_features(model, calibration_windows, inputs)
-    return fit_calibration(predicted, calibration_labels[:, j], name, clip, features=features)
+    return calibrate_predictions(
+        model.predict_inputs(inputs, windows=calibration_windows),
+        calibration_labels,
+        model.targets,
+        non_negative_targets(model),
+        model_features(model, calibration_windows, inputs),
+    )
+
+
+def calibrate_predictions(
+    predicted: np.ndarray,
+    labels: np.ndarray,
+    targets: Sequence[str],
+    non_negative: np.ndarray,
+    features: np.ndarray,
+) -> Calibration | None:
+    """The calibrated interval of a network's predictions (n, targets) of the calibration
+    part's ``labels`` (n, targets), localized by the windows' frame ``features``; the axis
+    target's predictions clipped at zero where its training labels were all >= 0
+    (``non_negative``, per target). None where the part is empty or too small."""
+    if not len(labels):
+        return None
+    name = axis_target_of(targets)
+    j = list(targets).index(name)
+    clip = bool(non_negative[j])
+    p = np.maximum(predicted[:, j], 0.0) if clip else predicted[:, j]
+    return fit_calibration(p, labels[:, j], name, clip, features=features)
 
 
 def after_training(

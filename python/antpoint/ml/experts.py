@@ -13,7 +13,8 @@ with p the kind head's probabilities, tempered: softmax(logits / T), with T fitt
 (antpoint.ml.temperature; 1 in checkpoints from before it). A kind without an expert (none, or
 a kind the dataset lacks) keeps the pooled prediction; a window whose probability for a kind is
 below ``SKIP_WEIGHT`` is not run through that kind's expert (prediction time). Each expert
-reads the same inputs as the pooled network with its own standardisation and target scaling.
+reads the same inputs as the pooled network with its own standardisation and target scaling,
+or, for the kinds trained with ``--raw-experts``, the window's samples (antpoint.ml.raw_expert).
 
 In the checkpoint (docs/model_format.md) the experts are the extension ``experts``:
 ``{"mix": "kind_probability", "temperature": T, "temperature_fit": {...}, "kinds": {kind:
@@ -21,7 +22,8 @@ In the checkpoint (docs/model_format.md) the experts are the extension ``experts
 their arrays
 ``experts/<kind>/weights/<torch name>``, ``experts/<kind>/normalisation/<statistic>`` and
 ``experts/<kind>/calibration/<array>`` (the expert's own interval, for a record whose kind the
-user gives: ``predict --kind``). numpy only: prediction never imports torch.
+user gives: ``predict --kind``); a raw-window expert's entry says ``"network": "raw_window"``
+(antpoint.ml.raw_expert). numpy only: prediction never imports torch.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ from antpoint.ml.calibration import Calibration
 from antpoint.ml.gru import REGRESSION_HEAD, NumpyGRU
 from antpoint.ml.inputs import Normalisation
 from antpoint.ml.kinds import KINDS
+from antpoint.ml.raw_expert import NETWORK as RAW_WINDOW
+from antpoint.ml.raw_expert import RawExpert
 from antpoint.ml.temperature import tempered
 
 EXTENSION = "experts"
@@ -58,8 +62,11 @@ class Expert:
     calibration: Calibration | None = None
     fitted_interval: bool = False
 
-    def predict(self, inputs: np.ndarray, batch_size: int = 4096) -> np.ndarray:
-        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets), arcsec."""
+    def predict(
+        self, inputs: np.ndarray, windows: np.ndarray | None = None, batch_size: int = 4096
+    ) -> np.ndarray:
+        """Unstandardised sequences (n, steps, n_inputs) -> predictions (n, targets), arcsec
+        (the windows they were built from are for a raw-window expert: not read here)."""
         raw = self.network.forward_in_batches(self.norm.standardise(inputs), batch_size)
         return self.norm.unscale_targets(raw[REGRESSION_HEAD])
 
@@ -68,13 +75,20 @@ class Expert:
 class Experts:
     """The experts of a model by kind, and how their predictions are mixed."""
 
-    experts: dict[str, Expert]
+    experts: dict[str, Expert | RawExpert]
     #: The kind head's logits are divided by it before they weigh the experts.
     temperature: float = 1.0
 
-    def mix(self, pooled: np.ndarray, kind_logits: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    def mix(
+        self,
+        pooled: np.ndarray,
+        kind_logits: np.ndarray,
+        inputs: np.ndarray,
+        windows: np.ndarray | None = None,
+    ) -> np.ndarray:
         """The mixture of the pooled predictions (n, targets) and every expert's, weighted by
-        the kind head's tempered probabilities (from its logits, (n, kinds))."""
+        the kind head's tempered probabilities (from its logits, (n, kinds)); a raw-window
+        expert reads the signal ``windows`` (n, samples, channels) of the inputs."""
         p = tempered(kind_logits, self.temperature)
         out = np.array(pooled, dtype=float, copy=True)
         for kind, expert in self.experts.items():
@@ -83,21 +97,23 @@ class Experts:
             # expert: it would move the mixture by under SKIP_WEIGHT times the experts' spread.
             used = w >= SKIP_WEIGHT
             if used.any():
-                out[used] += w[used, None] * (expert.predict(inputs[used]) - pooled[used])
+                mine = expert.predict(inputs[used], None if windows is None else windows[used])
+                out[used] += w[used, None] * (mine - pooled[used])
         return out
 
     @staticmethod
-    def arrays_of(kind: str, weights: dict[str, np.ndarray], norm: Normalisation) -> dict:
-        """One expert's checkpoint arrays, by their names under ``arrays/``."""
+    def arrays_of(kind: str, weights: dict[str, np.ndarray], statistics: dict) -> dict:
+        """One expert's checkpoint arrays, by their names under ``arrays/``: its weights and
+        its standardisation's statistics (Normalisation.arrays(), RawExpert's)."""
         out = {f"{EXTENSION}/{kind}/weights/{k}": np.asarray(v) for k, v in weights.items()}
-        for k, v in norm.arrays().items():
-            out[f"{EXTENSION}/{kind}/normalisation/{k}"] = v
+        for k, v in statistics.items():
+            out[f"{EXTENSION}/{kind}/normalisation/{k}"] = np.asarray(v)
         return out
 
-    def given(self, kind: str, inputs: np.ndarray) -> np.ndarray:
+    def given(self, kind: str, inputs: np.ndarray, windows: np.ndarray | None = None) -> np.ndarray:
         """Every window's prediction (n, targets) by the expert of ``kind``, the record's
         kind as the user knows it (``predict --kind``), whatever the kind head reads."""
-        return self.experts[kind].predict(inputs)
+        return self.experts[kind].predict(inputs, windows)
 
     @classmethod
     def from_model(cls, model: Any) -> Experts | None:
@@ -123,7 +139,7 @@ class Experts:
                 f"the experts' temperature must be a positive number, got {temperature!r}"
             )
         arrays = model.arrays
-        experts = {}
+        experts: dict[str, Expert | RawExpert] = {}
         for kind, info in dict(section.get("kinds", {})).items():
             if kind not in EXPERT_KINDS:
                 raise ModelError(f"an expert for kind {kind!r}: expected one of {EXPERT_KINDS}")
@@ -139,10 +155,15 @@ class Experts:
                 if k.startswith(prefix + "normalisation/")
             }
             try:
-                network = NumpyGRU(weights, int(info["layers"]), (REGRESSION_HEAD,))
                 calibration = Calibration.from_section(
                     info.get("calibration"), arrays, f"{prefix}calibration"
                 )
+                if info.get("network", "gru") == RAW_WINDOW:
+                    experts[kind] = RawExpert.from_entry(
+                        info, weights, norm, calibration, model.spec, len(model.targets)
+                    )
+                    continue
+                network = NumpyGRU(weights, int(info["layers"]), (REGRESSION_HEAD,))
                 norms = Normalisation.from_arrays(norm)
                 expert = Expert(network, norms, calibration, "calibration" in info)
             except (KeyError, TypeError, ValueError) as exc:

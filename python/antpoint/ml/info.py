@@ -60,10 +60,18 @@ def model_info(path: Path) -> dict[str, Any]:
             kind: (info.get("calibration") or {}).get("n_calibration")
             for kind, info in h.get("extensions", {}).get("experts", {}).get("kinds", {}).items()
         },
+        "expert_networks": expert_networks(h.get("extensions", {}).get("experts")),
         "mix_temperature": mix_temperature(h.get("extensions", {}).get("experts")),
         "detector": _detector(h.get("extensions", {}).get("ood")),
         "race": race_summary(h.get("extensions", {}).get("race")),
     }
+
+
+def expert_networks(section: dict[str, Any] | None) -> dict[str, str]:
+    """What each expert reads: ``gru`` (the features) or ``raw_window`` (the samples,
+    antpoint.ml.raw_expert), by kind; empty without experts."""
+    kinds = (section or {}).get("kinds", {})
+    return {kind: str(info.get("network", "gru")) for kind, info in kinds.items()}
 
 
 def mix_temperature(section: dict[str, Any] | None) -> dict[str, Any] | None:

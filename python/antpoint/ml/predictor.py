@@ -94,11 +94,11 @@ def predict_with_heads(
     predicted = model.norm.unscale_targets(raw[REGRESSION_HEAD])
     experts = model.experts
     if experts is not None and kind is not None:
-        predicted = experts.given(kind, inputs)
+        predicted = experts.given(kind, inputs, windows)
     elif experts is not None:  # per-kind experts, mixed by the kind head (antpoint.ml.experts)
         from antpoint.ml.kinds import KIND_HEAD
 
-        predicted = experts.mix(predicted, raw[KIND_HEAD], inputs)
+        predicted = experts.mix(predicted, raw[KIND_HEAD], inputs, windows)
     return predicted, raw
 
 

@@ -74,6 +74,17 @@ def _conv1d(x: np.ndarray, w: np.ndarray, b: np.ndarray, stride: int) -> np.ndar
     return out.reshape(n, length, -1).transpose(0, 2, 1)
 
 
+def conv_pooled(weights: dict[str, np.ndarray], strides: tuple[int, ...], x: np.ndarray):
+    """The convolutions (``features.<i>`` by PyTorch name, each followed by a ReLU) over the
+    inputs (n, channels, samples), their last output pooled by its mean and its maximum over
+    time: (n, 2 c_out). The race network's and the raw-window experts' (antpoint.ml.raw_expert)."""
+    z = np.asarray(x, dtype=np.float32)
+    for i, stride in enumerate(strides):
+        w, b = weights[f"features.{2 * i}.weight"], weights[f"features.{2 * i}.bias"]
+        z = np.maximum(_conv1d(z, w, b, stride), 0.0)
+    return np.concatenate([z.mean(axis=2), z.max(axis=2)], axis=1)
+
+
 @dataclass(frozen=True)
 class RaceNetwork:
     """The race network's weights (by PyTorch name) and its forward pass in numpy."""
@@ -87,11 +98,7 @@ class RaceNetwork:
 
     def logits(self, x: np.ndarray) -> np.ndarray:
         """The race inputs (n, channels, samples) -> logits (n, 2), inner then outer."""
-        z = np.asarray(x, dtype=np.float32)
-        for i, stride in enumerate(self.strides):
-            w, b = self.weights[f"features.{2 * i}.weight"], self.weights[f"features.{2 * i}.bias"]
-            z = np.maximum(_conv1d(z, w, b, stride), 0.0)
-        pooled = np.concatenate([z.mean(axis=2), z.max(axis=2)], axis=1)
+        pooled = conv_pooled(self.weights, self.strides, x)
         h = np.maximum(pooled @ self.weights["head.0.weight"].T + self.weights["head.0.bias"], 0)
         return h @ self.weights["head.2.weight"].T + self.weights["head.2.bias"]
 

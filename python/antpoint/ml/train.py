@@ -56,7 +56,12 @@ import torch
 from antpoint import __version__, interrupts
 from antpoint.errors import ConfigError
 from antpoint.limits import check_number, check_threads, usable_cores
-from antpoint.ml.calibration import after_training, calibrate, fit_intervals
+from antpoint.ml.calibration import (
+    after_training,
+    calibrate,
+    calibrate_predictions,
+    fit_intervals,
+)
 from antpoint.ml.data import (
     CALIBRATION_FRACTION,
     VALIDATION_FRACTION,
@@ -80,17 +85,23 @@ from antpoint.ml.kinds import (
     shows_its_kind,
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
+from antpoint.ml.ood import frame_features
 from antpoint.ml.parallel import Lanes, Task, balanced
 from antpoint.ml.predictor import REGRESSION_HEAD, head_outputs
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
 from antpoint.ml.race import EXTENSION as RACE_EXTENSION
 from antpoint.ml.race_training import RACE_NETWORK, RaceConfig, fit_race_network, spall_windows
+from antpoint.ml.raw_expert import NETWORK as RAW_WINDOW
+from antpoint.ml.raw_expert_training import RawExpertConfig, fit_raw_expert
 from antpoint.ml.reports import BatchReport, EpochReport
 from antpoint.ml.temperature import TemperatureFit, fit_temperature
 from antpoint.ml.weight_average import WeightAverage, check_horizon
 from antpoint.signal.features import DEFAULT_HOP, FEATURE_SET, feature_names
 
 DEVICES = ("auto", "cpu", "cuda")
+#: A raw-window expert's epoch over a window, in GRU expert epochs over a case: how the
+#: workers' lanes are balanced (measured on the paper-robust recipe, docs/learning.md).
+RAW_EXPERT_COST = 2.0
 
 
 @dataclass(frozen=True)
@@ -159,6 +170,12 @@ class TrainConfig:
     #: Fit the kind head's temperature for the experts' mixture on the validation part
     #: (antpoint.ml.temperature); off: the mixture weighs by the head's own probabilities.
     temper_mix: bool = True
+    #: The fault kinds whose expert reads the window's samples, not the features: a network
+    #: on the raw window (antpoint.ml.raw_expert) in place of that kind's GRU expert, trained
+    #: for ``raw_expert_epochs`` epochs (docs/learning.md: better wear and outer spalls under
+    #: noise).
+    raw_experts: tuple[str, ...] = ()
+    raw_expert_epochs: int = RawExpertConfig.epochs
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -176,6 +193,7 @@ class TrainConfig:
                 "--wear-expert-healthy: only the experts read it; add --experts, or drop "
                 "--wear-expert-healthy"
             )
+        self._check_raw_experts()
         if self.patience < 1:
             raise ConfigError(f"--patience: need at least 1, got {self.patience}")
         if self.batch_size < 1:
@@ -226,6 +244,27 @@ class TrainConfig:
             value = getattr(self, name)
             if not (value >= 0 and value < float("inf")):
                 raise ConfigError(f"{name}: must be zero or positive, got {value}")
+
+    def _check_raw_experts(self) -> None:
+        RawExpertConfig(epochs=self.raw_expert_epochs).check()
+        if not self.raw_experts:
+            return
+        if not self.experts:
+            raise ConfigError(
+                "--raw-experts: they are experts of the mixture; add --experts, or drop "
+                "--raw-experts"
+            )
+        if self.input_kind != "features":
+            raise ConfigError("--raw-experts: only with --input features (the GRU's experts)")
+        unknown = [k for k in self.raw_experts if k not in EXPERT_KINDS]
+        if unknown:
+            raise ConfigError(
+                f"--raw-experts {','.join(self.raw_experts)}: {unknown[0]!r} is no fault kind; "
+                f"expected some of {','.join(EXPERT_KINDS)}"
+            )
+        twice = [k for k in self.raw_experts if self.raw_experts.count(k) > 1]
+        if twice:
+            raise ConfigError(f"--raw-experts: {twice[0]} is given twice")
 
 
 def resolve_device(name: str) -> torch.device:
@@ -587,7 +626,10 @@ def fit_expert(
     """One expert, trained on ``part`` (its kind's subsets alone, the same settings, no heads
     of its own), and its own interval: its entry in the checkpoint's experts section and its
     arrays. It needs nothing of the main network, so a worker process can run it
-    (antpoint.ml.parallel)."""
+    (antpoint.ml.parallel). A kind in ``config.raw_experts`` gets a raw-window expert
+    (:func:`fit_raw_window_expert`)."""
+    if kind in config.raw_experts:
+        return fit_raw_window_expert(part, config, kind, on_epoch, on_batch)
     expert_config = dataclasses.replace(
         config, kinds=False, experts=False, expert_epochs=None, epochs=expert_epochs(config)
     )
@@ -604,10 +646,56 @@ def fit_expert(
         },
         "seconds": float(sum(expert.history["seconds"])),
     }
-    arrays = dict(Experts.arrays_of(kind, stored.weights, stored.norm))
+    arrays = dict(Experts.arrays_of(kind, stored.weights, stored.norm.arrays()))
     # Its own interval, for predict --kind: the expert alone on its subsets' calibration part,
     # which it did not fit (null where the part is too small for one).
     own = calibrate(stored, cal["x"], cal["y"])
+    entry["calibration"] = None
+    if own is not None:
+        header, own_arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
+        entry["calibration"] = header
+        arrays.update(own_arrays)
+    return entry, arrays
+
+
+def fit_raw_window_expert(
+    part: Dataset,
+    config: TrainConfig,
+    kind: str,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
+) -> tuple[dict, dict]:
+    """A raw-window expert (antpoint.ml.raw_expert) for ``kind``, trained on the windows of
+    ``part``'s fit part and early-stopped on its validation part (the parts a GRU expert of the
+    same subsets and seed would carve), with its own interval on their calibration part: its
+    entry in the checkpoint's experts section and its arrays, as :func:`fit_expert`'s."""
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    carve = (config.seed, config.validation_fraction, config.calibration_fraction, None)
+    fit, val, cal = (_pooled(part, name, *carve) for name in ("fit", "val", "cal"))
+    expert, record, seconds = fit_raw_expert(
+        (fit["x"], fit["y"]),
+        (val["x"], val["y"]),
+        RawExpertConfig(epochs=config.raw_expert_epochs, seed=config.seed),
+        expert_name(kind),
+        on_epoch,
+        on_batch,
+    )
+    entry: dict = {
+        "network": RAW_WINDOW,
+        "subsets": list(part.subsets),
+        "layers": [{"channels": c, "kernel": k, "stride": s} for c, k, s in CONV_LAYERS],
+        "training": record,
+        "seconds": seconds,
+    }
+    arrays = Experts.arrays_of(kind, expert.weights, expert.normalisation_arrays())
+    own = calibrate_predictions(
+        expert.read(cal["x"]),
+        cal["y"],
+        part.targets,
+        fit["y"].min(axis=0) >= 0 if len(fit["y"]) else np.zeros(len(part.targets), bool),
+        frame_features(cal["x"], input_spec(part, config)),
+    )
     entry["calibration"] = None
     if own is not None:
         header, own_arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
@@ -707,7 +795,11 @@ def worker_lanes(
     for kind, names in groups.items():
         name = expert_name(kind)
         tasks[name] = Task(name, fit_expert, (_expert_part(data, names), config, kind))
-        sizes[name] = sum(data.subsets[n].train.size for n in names) * expert_epochs(config)
+        cases = sum(data.subsets[n].train.size for n in names)
+        if kind in config.raw_experts:
+            sizes[name] = round(cases * config.raw_expert_epochs * RAW_EXPERT_COST)
+        else:
+            sizes[name] = cases * expert_epochs(config)
     if race is not None:
         tasks[RACE_NETWORK] = Task(RACE_NETWORK, fit_race, (*race, config))
         sizes[RACE_NETWORK] = len(race[0][1]) * config.race_epochs
@@ -759,15 +851,7 @@ def _fit_network(
     if config.threads is not None:
         torch.set_num_threads(config.threads)
     device = resolve_device(config.device)
-    spec = InputSpec(
-        kind=config.input_kind,
-        fs=data.fs,
-        window_samples=data.n_samples,
-        channels=data.channels,
-        hop=config.hop,
-        log_rms=config.log_rms and config.input_kind == "features",
-        feature_set=config.features,  # check(): ap10-v1 unless the input is features
-    )
+    spec = input_spec(data, config)
     rule = config.rule if learns_kinds(data, config) else None
 
     fractions = (config.seed, config.validation_fraction, config.calibration_fraction, rule)
@@ -939,6 +1023,19 @@ def _fit_network(
         fault_heads=heads,
     )
     return model, fit, val, cal
+
+
+def input_spec(data: Dataset, config: TrainConfig) -> InputSpec:
+    """What the networks trained on ``data`` read, as ``config`` asks."""
+    return InputSpec(
+        kind=config.input_kind,
+        fs=data.fs,
+        window_samples=data.n_samples,
+        channels=data.channels,
+        hop=config.hop,
+        log_rms=config.log_rms and config.input_kind == "features",
+        feature_set=config.features,  # check(): ap10-v1 unless the input is features
+    )
 
 
 def subsets_argument(subset: str) -> str | Sequence[str]:

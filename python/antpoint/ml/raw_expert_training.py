@@ -1,0 +1,118 @@
+"""Train a raw-window expert (antpoint.ml.raw_expert) with torch: a kind's axis error from the
+window's samples.
+
+It learns from the windows of its kind's subsets' fit part, as the GRU's expert for the kind
+would, regressing the standardised targets (MSE), and keeps the weights of the epoch with the
+lowest MSE on their validation part: Adam, the learning rate on a cosine to zero, batches of
+128 (antpoint.ml.conv_training), so two runs with the same seed on the CPU give the same network.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from antpoint.errors import ConfigError
+from antpoint.ml.conv_training import EpochPlan, conv_stack, fit_epochs, pooled
+from antpoint.ml.race import CONV_LAYERS, HIDDEN, race_inputs
+from antpoint.ml.raw_expert import RawExpert, level_inputs
+from antpoint.ml.reports import BatchReport, EpochReport
+
+
+@dataclass(frozen=True)
+class RawExpertConfig:
+    #: 10, not the GRU's 20: a raw expert's epoch costs about twice a GRU expert's, and the
+    #: cosine schedule ends on its last epoch whatever their number (docs/learning.md).
+    epochs: int = 10
+    batch_size: int = 128
+    learning_rate: float = 1e-3
+    seed: int = 0
+
+    def check(self) -> None:
+        if self.epochs < 1:
+            raise ConfigError(f"--raw-expert-epochs: need at least 1, got {self.epochs}")
+
+
+class RawExpertNet(nn.Module):
+    """The raw-window expert of antpoint.ml.raw_expert, in torch (the same weight names)."""
+
+    def __init__(self, n_channels: int, n_targets: int):
+        super().__init__()
+        self.features, c_out = conv_stack(n_channels)
+        self.head = nn.Sequential(
+            nn.Linear(2 * c_out + 2 * n_channels, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, n_targets)
+        )
+
+    def forward(self, x: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
+        return self.head(torch.cat([pooled(self.features, x), level], dim=1))
+
+
+def fit_raw_expert(
+    fit: tuple[np.ndarray, np.ndarray],
+    val: tuple[np.ndarray, np.ndarray],
+    config: RawExpertConfig,
+    name: str,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[BatchReport], None] | None = None,
+) -> tuple[RawExpert, dict, float]:
+    """Train on ``fit`` (windows (n, samples, channels), targets (n, targets)), keep the best
+    epoch on ``val``; return the expert (numpy, without its interval), the training's record and
+    its seconds.
+    ``name`` is the network's in the progress reports."""
+    config.check()
+    (fit_x, fit_y), (val_x, val_y) = fit, val
+    if len(fit_y) < 2 or len(val_y) < 1:
+        raise ConfigError(
+            f"{name}: {len(fit_y)} fit and {len(val_y)} validation windows are too few to train "
+            "a raw-window expert on"
+        )
+    level = level_inputs(fit_x)
+    level_mean, level_sd = level.mean(axis=0), level.std(axis=0)
+    level_sd = np.where(level_sd > 1e-9, level_sd, 1.0)
+    fit_y = np.asarray(fit_y, dtype=np.float64)
+    target_mean, target_sd = fit_y.mean(axis=0), fit_y.std(axis=0)
+    target_sd = np.where(target_sd > 1e-12, target_sd, 1.0)
+
+    def tensors(x: np.ndarray, y: np.ndarray) -> tuple[tuple[torch.Tensor, ...], torch.Tensor]:
+        lv = ((level_inputs(x) - level_mean) / level_sd).astype(np.float32)
+        scaled = ((np.asarray(y, dtype=np.float64) - target_mean) / target_sd).astype(np.float32)
+        return (torch.from_numpy(race_inputs(x)), torch.from_numpy(lv)), torch.from_numpy(scaled)
+
+    torch.manual_seed(config.seed)
+    net = RawExpertNet(fit_x.shape[2], fit_y.shape[1])
+    plan = EpochPlan(config.epochs, config.batch_size, config.learning_rate, config.seed)
+    fitted = fit_epochs(
+        net,
+        tensors(fit_x, fit_y),
+        tensors(val_x, val_y),
+        nn.MSELoss(),
+        plan,
+        name,
+        on_epoch=on_epoch,
+        on_batch=on_batch,
+    )
+    expert = RawExpert(
+        fitted.weights,
+        tuple(stride for _, _, stride in CONV_LAYERS),
+        level_mean,
+        level_sd,
+        target_mean,
+        target_sd,
+    )
+    record = {
+        "epochs_max": config.epochs,
+        "epochs_run": config.epochs,
+        "best_epoch": fitted.best_epoch,
+        "best_val_loss": fitted.best_val_loss,
+        "n_fit": int(len(fit_y)),
+        "batch_size": fitted.batch_size,
+        "learning_rate": config.learning_rate,
+        "schedule": "cosine",
+        "seed": config.seed,
+        "history": fitted.history,
+    }
+    return expert, record, fitted.seconds
