@@ -395,6 +395,17 @@ def main() -> None:
         action="store_true",
         help="mix the experts by the kind head's own probabilities (train --no-temper-mix)",
     )
+    ap.add_argument(
+        "--raw-experts",
+        default=None,
+        help="kinds whose expert reads the raw window (train --raw-experts, e.g. wear,outer)",
+    )
+    ap.add_argument(
+        "--raw-expert-epochs",
+        type=int,
+        default=None,
+        help="epochs of each raw-window expert (train --raw-expert-epochs)",
+    )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -456,10 +467,16 @@ def main() -> None:
             options["expert_epochs"] = args.expert_epochs
         if args.wear_expert_healthy and options.get("experts"):
             options["wear_expert_healthy"] = True
+        if args.raw_experts and options.get("experts"):
+            options["raw_experts"] = tuple(args.raw_experts.split(","))
+            if args.raw_expert_epochs:
+                options["raw_expert_epochs"] = args.raw_expert_epochs
         if options.get("experts"):
             # Named either way: a checkpoint trained before the temperature has neither tag.
             options["temper_mix"] = not args.no_temper_mix
-        tag = "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
+        tag = "".join(
+            f"_{k}-{'+'.join(v) if isinstance(v, tuple) else v}" for k, v in sorted(options.items())
+        )
         tag += f"_draws-{args.draws}" if args.draws > 1 else ""
         tag += f"_seed-{args.train_seed}" if args.train_seed else ""
         digest = spec_digest(spec)

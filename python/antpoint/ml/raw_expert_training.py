@@ -25,9 +25,11 @@ from antpoint.ml.reports import BatchReport, EpochReport
 
 @dataclass(frozen=True)
 class RawExpertConfig:
-    #: 10, not the GRU's 20: a raw expert's epoch costs about twice a GRU expert's, and the
-    #: cosine schedule ends on its last epoch whatever their number (docs/learning.md).
-    epochs: int = 10
+    #: 6, not the GRU experts' 20: a raw expert's epoch costs about three times a GRU
+    #: expert's (train.RAW_EXPERT_COST), and with 6 the wear and outer experts of the
+    #: paper-robust recipe finish in their worker before the main network (docs/learning.md);
+    #: the cosine schedule ends on the last epoch whatever their number.
+    epochs: int = 6
     batch_size: int = 128
     learning_rate: float = 1e-3
     seed: int = 0
