@@ -7,21 +7,22 @@ the ten features per 5 ms frame keep little of (their frame means alone: R² 0.5
 asks whether a network that sees the samples does better, with the kind given: one subset's
 windows, as each of the GRU's experts (``train --experts``) learns them.
 
-The network is the race network's convolutions (antpoint.ml.race: four 1-D convolutions over
-the window's samples, each channel's mean removed and divided by the window's RMS), pooled by
-mean and maximum, with what that normalisation removes given back to its head: each channel's
-log RMS and its mean over the window's RMS. It regresses the standardised axis error, Adam at
-1e-3 on a cosine to zero, batches of 128, the weights of the epoch with the lowest MSE on a
-tenth of the windows held out. It learns from the training split of each ``--train`` file
-(wear: the wear subset and the healthy one, as ``--wear-expert-healthy`` does), and is scored,
-beside the checkpoint's expert for the same kind and its mixture, on every case of the
-subset in each shifted dataset of the generalisation benchmark's ``--workdir``.
+The network is the product's raw-window expert (antpoint.ml.raw_expert, ``train --raw-experts``:
+the race network's four convolutions over the window's samples, each channel's mean removed and
+divided by the window's RMS, pooled by mean and maximum, with what that normalisation removes
+given back to its head), trained as ``train`` trains it (antpoint.ml.raw_expert_training) for
+``--epochs`` epochs, early-stopped on a tenth of the windows held out at random. It learns from
+the training split of each ``--train`` file (wear: the wear subset and the healthy one, as
+``--wear-expert-healthy`` does), and is scored, beside the checkpoint's expert for the same
+kind and its mixture, on every case of the subset in each shifted dataset of the
+generalisation benchmark's ``--workdir``.
 
 ``--mixture`` then asks what the benchmark's rows would be with the raw networks as the
-experts of their kinds: the checkpoint's own mixture (its pooled network, tempered kind
-probabilities and other experts, checked against its own prediction) with each raw network's
-answer in place of its kind's expert, scored per subset on every shift and on the training
-files' own test split, as bench_generalisation.py scores them.
+experts of their kinds: the checkpoint's own mixture (antpoint.ml.experts) with each raw
+network in its kind's expert's place, scored per subset on every shift and on the training
+files' own test split, as bench_generalisation.py scores them. (The figures of
+docs/learning.md's first raw-window tables were measured before ``train`` had raw experts,
+with this study's own copy of the network, whose cosine stepped per batch: commit e8deb8b.)
 
 Run: python benches/study_raw_window.py --train train.h5 [--train draw1.h5 ...]
      --model robust.pt --workdir DIR [--shift-scale 0.25] [--subsets S3,S2,S1]
@@ -31,18 +32,18 @@ Run: python benches/study_raw_window.py --train train.h5 [--train draw1.h5 ...]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
 
 from antpoint.jsonsafe import dumps
-from antpoint.ml.conv_training import conv_stack
 from antpoint.ml.data import load_dataset
 from antpoint.ml.evaluate import r2, rmse
-from antpoint.ml.race import HIDDEN, race_inputs
+from antpoint.ml.raw_expert import RawExpert
+from antpoint.ml.raw_expert_training import RawExpertConfig, fit_raw_expert
 from bench_generalisation import scored_cases
 
 LABEL = "total_arcsec"
@@ -52,53 +53,6 @@ KIND = {"S1": "inner", "S2": "outer", "S3": "wear"}
 #: The shifts scored, by the generalisation benchmark's keys (its file names).
 SHIFTS = ("seed", "snr40", "snr30", "snr10", "snr0", "floor", "floor-only", "speed-25",
           "speed-20", "speed-10", "speed+10", "speed+20", "speed+25")  # fmt: skip
-
-
-def level_inputs(windows: np.ndarray) -> np.ndarray:
-    """(n, 2 channels): what race_inputs removes, for the head: each channel's log RMS (of the
-    window less its mean) and its mean over the window's RMS."""
-    x = np.asarray(windows, dtype=np.float64)
-    mean = x.mean(axis=1)
-    z = x - mean[:, None, :]
-    rms_c = np.sqrt((z**2).mean(axis=1))
-    rms = np.sqrt((z**2).mean(axis=(1, 2)))[:, None]
-    tiny = np.finfo(float).tiny
-    return np.concatenate([np.log(rms_c + tiny), mean / (rms + tiny)], axis=1)
-
-
-class RawNet(nn.Module):
-    """The race network's convolutions, a regression head that also reads the level inputs."""
-
-    def __init__(self, n_channels: int):
-        super().__init__()
-        self.features, c_out = conv_stack(n_channels)
-        self.head = nn.Sequential(
-            nn.Linear(2 * c_out + 2 * n_channels, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, 1)
-        )
-
-    def forward(self, x: torch.Tensor, level: torch.Tensor) -> torch.Tensor:
-        z = self.features(x)
-        return self.head(torch.cat([z.mean(dim=2), z.amax(dim=2), level], dim=1))[:, 0]
-
-
-class RawReader:
-    """A trained RawNet with its standardisations: windows in, axis error (arcsec) out."""
-
-    def __init__(self, net: RawNet, level_mean, level_sd, y_mean: float, y_sd: float):
-        self.net, self.level_mean, self.level_sd = net, level_mean, level_sd
-        self.y_mean, self.y_sd = y_mean, y_sd
-
-    def inputs(self, windows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-        level = (level_inputs(windows) - self.level_mean) / self.level_sd
-        return torch.from_numpy(race_inputs(windows)), torch.from_numpy(level.astype(np.float32))
-
-    def predict(self, windows: np.ndarray, batch: int = 2048) -> np.ndarray:
-        self.net.eval()
-        out = []
-        with torch.no_grad():
-            for i in range(0, len(windows), batch):
-                out.append(self.net(*self.inputs(windows[i : i + batch])).numpy())
-        return np.concatenate(out).astype(float) * self.y_sd + self.y_mean
 
 
 def windows_of(path: Path, subsets: tuple[str, ...], part: str | None) -> tuple:
@@ -117,75 +71,37 @@ def windows_of(path: Path, subsets: tuple[str, ...], part: str | None) -> tuple:
     )
 
 
-def train(x: np.ndarray, y: np.ndarray, epochs: int, seed: int, log=print) -> RawReader:
-    """A RawReader learnt from windows ``x`` and labels ``y`` (a tenth held out)."""
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    level = level_inputs(x)
-    reader = RawReader(
-        RawNet(x.shape[2]), level.mean(0), level.std(0) + 1e-9, float(y.mean()), float(y.std())
-    )
-    order = rng.permutation(len(y))
+def train(x: np.ndarray, y: np.ndarray, epochs: int, seed: int, log=print) -> RawExpert:
+    """A raw-window expert learnt from windows ``x`` and labels ``y`` (a tenth held out)."""
+    order = np.random.default_rng(seed).permutation(len(y))
     held, fit = order[: max(1, len(y) // 10)], order[max(1, len(y) // 10) :]
-    xt, lt = reader.inputs(x)
-    yt = torch.from_numpy(((y - reader.y_mean) / reader.y_sd).astype(np.float32))
-    opt = torch.optim.Adam(reader.net.parameters(), lr=1e-3)
-    steps = epochs * -(-len(fit) // 128)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
-    best, state = np.inf, None
-    for epoch in range(epochs):
-        t0 = time.perf_counter()
-        reader.net.train()
-        for i in range(0, len(fit), 128):
-            b = torch.from_numpy(fit[i : i + 128])
-            loss = ((reader.net(xt[b], lt[b]) - yt[b]) ** 2).mean()
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            sched.step()
-        mse = float(np.mean((reader.predict(x[held]) - y[held]) ** 2))
-        if mse < best:
-            best, state = mse, {k: v.clone() for k, v in reader.net.state_dict().items()}
-        log(f"  epoch {epoch + 1}: held-out RMSE {np.sqrt(mse):.4f}\" "
-            f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
-        fit = fit[rng.permutation(len(fit))]
-    assert state is not None
-    reader.net.load_state_dict(state)
-    return reader
+
+    def report(r) -> None:
+        log(f"  epoch {r.epoch}: held-out MSE {r.val_loss:.4f} (standardised; {r.seconds:.0f} s)")
+
+    expert, _, _ = fit_raw_expert(
+        (x[fit], y[fit, None]),
+        (x[held], y[held, None]),
+        RawExpertConfig(epochs=epochs, seed=seed),
+        "raw",
+        on_epoch=report,
+    )
+    return expert
 
 
 def scores(predicted: np.ndarray, y: np.ndarray) -> dict:
     return {"r2": r2(y, predicted), "rmse": rmse(y, predicted)}
 
 
-def mixture(model, windows: np.ndarray, answers: dict[str, np.ndarray]) -> np.ndarray:
-    """(n,) the model's mixture of its experts (antpoint.ml.experts) for ``windows``, with the
-    answers of some kinds, ``{kind: (n,)}``, in place of those experts': the pooled network plus
-    each kind's tempered probability times its expert's difference from it."""
-    from antpoint.ml.experts import SKIP_WEIGHT
-    from antpoint.ml.gru import REGRESSION_HEAD
-    from antpoint.ml.inputs import build_inputs
-    from antpoint.ml.kinds import KIND_HEAD, KINDS
-    from antpoint.ml.predictor import head_outputs
-    from antpoint.ml.temperature import tempered
-
-    target = model.target_index(LABEL)
-    inputs = build_inputs(windows, model.spec)
-    raw = head_outputs(model, inputs, windows)
-    pooled = model.norm.unscale_targets(raw[REGRESSION_HEAD])[:, target]
-    p = tempered(raw[KIND_HEAD], model.experts.temperature)
-    out = pooled.copy()
-    for kind, expert in model.experts.experts.items():
-        answer = answers.get(kind)
-        if answer is None:
-            answer = expert.predict(inputs)[:, target]
-        w = p[:, KINDS.index(kind)]
-        w = np.where(w >= SKIP_WEIGHT, w, 0.0)  # as the model skips an expert
-        out += w * (answer - pooled)
-    return out
+def with_raw_experts(model, raw: dict[str, RawExpert]):
+    """A copy of the checkpoint ``model`` whose experts of the kinds in ``raw`` are those
+    networks: its own mixture (antpoint.ml.experts) then weighs them as it weighs its own."""
+    swapped = dataclasses.replace(model)
+    swapped.experts = dataclasses.replace(model.experts, experts={**model.experts.experts, **raw})
+    return swapped
 
 
-def mixture_rows(model, readers: dict[str, RawReader], a: argparse.Namespace) -> dict:
+def mixture_rows(model, readers: dict[str, RawExpert], a: argparse.Namespace) -> dict:
     """Each shift's (and the training files' own test split's) R² per fault subset, of the
     model's mixture as it is and with the raw networks in place of their kinds' experts."""
     sources = {"own": [(p, "test") for p in a.train]}
@@ -194,6 +110,8 @@ def mixture_rows(model, readers: dict[str, RawReader], a: argparse.Namespace) ->
         if path.exists():
             sources[key] = [(path, None)]
     rows: dict = {}
+    target = model.target_index(LABEL)
+    swapped = with_raw_experts(model, {KIND[k]: r for k, r in readers.items()})
     print("\n| shift | " + " | ".join(f"{s} now | {s} raw" for s in KIND) + " |")
     print("|---|" + "---|---|" * len(KIND))
     for key, files in sources.items():
@@ -201,12 +119,8 @@ def mixture_rows(model, readers: dict[str, RawReader], a: argparse.Namespace) ->
         for name in KIND:
             parts = [windows_of(path, (name,), part) for path, part in files]
             x, y = np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
-            now = mixture(model, x, {})
-            check = model.predict_windows(x)[:, model.target_index(LABEL)]
-            if not np.allclose(now, check, rtol=1e-6, atol=1e-9):
-                off = float(np.abs(now - check).max())
-                raise SystemExit(f"the mixture computed here is not the model's own ({off:.3g}″)")
-            raw = mixture(model, x, {KIND[k]: r.predict(x) for k, r in readers.items()})
+            now = model.predict_windows(x)[:, target]
+            raw = swapped.predict_windows(x)[:, target]
             row[name] = {"now": scores(now, y), "raw": scores(raw, y), "cases": len(y)}
         rows[key] = row
         cells = [f"{row[s]['now']['r2']:.4f} | {row[s]['raw']['r2']:.4f}" for s in KIND]
@@ -244,7 +158,7 @@ def main() -> None:
         raise SystemExit(f"{a.model}: a model with experts (train --experts) is compared")
     target = model.target_index(LABEL)
     result: dict = {"model": str(a.model), "train": [str(p) for p in a.train], "subsets": {}}
-    readers: dict[str, RawReader] = {}
+    readers: dict[str, RawExpert] = {}
     for name in subsets:
         parts = [windows_of(p, LEARNS_FROM[name], "train") for p in a.train]
         x = np.concatenate([p[0] for p in parts])
@@ -262,7 +176,7 @@ def main() -> None:
             xs, ys = windows_of(path, (name,), None)
             given = model.experts.given(KIND[name], build_inputs(xs, model.spec))[:, target]
             row = {
-                "raw": scores(reader.predict(xs), ys),
+                "raw": scores(reader.read(xs)[:, 0], ys),
                 "expert": scores(given, ys),
                 "mixture": scores(model.predict_windows(xs)[:, target], ys),
                 "cases": len(ys),

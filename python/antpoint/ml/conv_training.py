@@ -49,6 +49,9 @@ class EpochPlan:
     batch_size: int
     learning_rate: float
     seed: int
+    #: The cosine steps after every batch, not every epoch: it then ends at zero on the last
+    #: step, which counts when there are few epochs (the raw-window experts').
+    per_batch: bool = False
 
 
 @dataclass
@@ -77,14 +80,15 @@ def fit_epochs(
     """Train ``net`` (built just after ``torch.manual_seed(plan.seed)``) on ``fit`` (its
     inputs, the targets), keep the epoch with the lowest ``loss_fn`` on ``val``. A network
     that ``classifies`` also records its validation accuracy (the argmax of its outputs)."""
-    optimiser = torch.optim.Adam(net.parameters(), lr=plan.learning_rate, foreach=True)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, plan.epochs)
-    shuffler = torch.Generator().manual_seed(plan.seed)
     (fit_in, fit_y), (val_in, val_y) = fit, val
     n = len(fit_y)
     # A small training set still gets some steps per epoch: at least 16 batches, of 16 or more.
     batch_size = min(plan.batch_size, max(16, n // 16))
     batches = -(-n // batch_size)
+    optimiser = torch.optim.Adam(net.parameters(), lr=plan.learning_rate, foreach=True)
+    steps = plan.epochs * batches if plan.per_batch else plan.epochs
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, steps)
+    shuffler = torch.Generator().manual_seed(plan.seed)
     history: dict[str, list[float]] = {"loss": [], "val_loss": []}
     if classifies:
         history["val_accuracy"] = []
@@ -101,11 +105,14 @@ def fit_epochs(
             loss = loss_fn(net(*(t[idx] for t in fit_in)), fit_y[idx])
             loss.backward()
             optimiser.step()
+            if plan.per_batch:
+                schedule.step()
             interrupts.check()  # a swallowed Ctrl-C stops here (see antpoint.ml.train)
             total += loss.item() * idx.numel()
             if on_batch is not None:
                 on_batch(BatchReport(epoch, plan.epochs, b, batches, name))
-        schedule.step()
+        if not plan.per_batch:
+            schedule.step()
         net.eval()
         with torch.no_grad():
             out = torch.cat(

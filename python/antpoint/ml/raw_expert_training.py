@@ -3,8 +3,9 @@ window's samples.
 
 It learns from the windows of its kind's subsets' fit part, as the GRU's expert for the kind
 would, regressing the standardised targets (MSE), and keeps the weights of the epoch with the
-lowest MSE on their validation part: Adam, the learning rate on a cosine to zero, batches of
-128 (antpoint.ml.conv_training), so two runs with the same seed on the CPU give the same network.
+lowest MSE on their validation part: Adam, the learning rate on a cosine to zero by the last
+batch, batches of 128 (antpoint.ml.conv_training), so two runs with the same seed on the CPU
+give the same network.
 """
 
 from __future__ import annotations
@@ -25,11 +26,11 @@ from antpoint.ml.reports import BatchReport, EpochReport
 
 @dataclass(frozen=True)
 class RawExpertConfig:
-    #: 6, not the GRU experts' 20: a raw expert's epoch costs about three times a GRU
-    #: expert's (train.RAW_EXPERT_COST), and with 6 the wear and outer experts of the
-    #: paper-robust recipe finish in their worker before the main network (docs/learning.md);
-    #: the cosine schedule ends on the last epoch whatever their number.
-    epochs: int = 6
+    #: 10, not the GRU experts' 20: a raw expert's epoch costs about three times a GRU
+    #: expert's (train.RAW_EXPERT_COST), and with 10 the wear and outer experts of the
+    #: paper-robust recipe finish in their worker before the main network (docs/learning.md).
+    #: The cosine steps per batch, so it ends at zero whatever their number.
+    epochs: int = 10
     batch_size: int = 128
     learning_rate: float = 1e-3
     seed: int = 0
@@ -86,7 +87,9 @@ def fit_raw_expert(
 
     torch.manual_seed(config.seed)
     net = RawExpertNet(fit_x.shape[2], fit_y.shape[1])
-    plan = EpochPlan(config.epochs, config.batch_size, config.learning_rate, config.seed)
+    plan = EpochPlan(
+        config.epochs, config.batch_size, config.learning_rate, config.seed, per_batch=True
+    )
     fitted = fit_epochs(
         net,
         tensors(fit_x, fit_y),
