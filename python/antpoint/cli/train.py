@@ -138,7 +138,7 @@ def train_command(
         int | None,
         typer.Option(
             "--raw-expert-epochs",
-            help="Epochs of each raw-window expert (cosine schedule; default: 10).",
+            help="Epochs of each raw-window expert (cosine schedule; default: 20).",
             show_default=False,
         ),
     ] = None,

@@ -23,12 +23,15 @@ from antpoint.ml.race import CONV_LAYERS
 from antpoint.ml.reports import BatchReport, EpochReport
 
 
-def conv_stack(n_channels: int) -> tuple[nn.Sequential, int]:
-    """The race network's convolutions (``CONV_LAYERS``, each followed by a ReLU) and the
-    number of channels they give."""
+def conv_stack(
+    n_channels: int, plan: tuple[tuple[int, int, int], ...] = CONV_LAYERS
+) -> tuple[nn.Sequential, int]:
+    """The convolutions of ``plan`` ((output channels, kernel, stride) each, padded to keep
+    ``samples / stride``; the race network's ``CONV_LAYERS`` by default), each followed by a
+    ReLU, and the number of channels they give."""
     layers: list[nn.Module] = []
     c_in = n_channels
-    for c_out, kernel, stride in CONV_LAYERS:
+    for c_out, kernel, stride in plan:
         layers += [nn.Conv1d(c_in, c_out, kernel, stride=stride, padding=kernel // 2)]
         layers += [nn.ReLU()]
         c_in = c_out

@@ -26,11 +26,12 @@ from antpoint.ml.reports import BatchReport, EpochReport
 
 @dataclass(frozen=True)
 class RawExpertConfig:
-    #: 10, not the GRU experts' 20: a raw expert's epoch costs about three times a GRU
-    #: expert's (train.RAW_EXPERT_COST), and with 10 the wear and outer experts of the
-    #: paper-robust recipe finish in their worker before the main network (docs/learning.md).
-    #: The cosine steps per batch, so it ends at zero whatever their number.
-    epochs: int = 10
+    #: 20, as the GRU experts train: on the paper-robust recipe's outer windows 10 epochs
+    #: read S2 to R² 0.962 (another seed; 0.957 at SNR 10 dB), 20 to 0.978 (0.969), and
+    #: half the convolutions' channels for 20 epochs to 0.965 (docs/learning.md).
+    epochs: int = 20
+    #: The convolutions, as antpoint.ml.race.CONV_LAYERS.
+    layers: tuple[tuple[int, int, int], ...] = CONV_LAYERS
     batch_size: int = 128
     learning_rate: float = 1e-3
     seed: int = 0
@@ -43,9 +44,14 @@ class RawExpertConfig:
 class RawExpertNet(nn.Module):
     """The raw-window expert of antpoint.ml.raw_expert, in torch (the same weight names)."""
 
-    def __init__(self, n_channels: int, n_targets: int):
+    def __init__(
+        self,
+        n_channels: int,
+        n_targets: int,
+        layers: tuple[tuple[int, int, int], ...] = CONV_LAYERS,
+    ):
         super().__init__()
-        self.features, c_out = conv_stack(n_channels)
+        self.features, c_out = conv_stack(n_channels, layers)
         self.head = nn.Sequential(
             nn.Linear(2 * c_out + 2 * n_channels, HIDDEN), nn.ReLU(), nn.Linear(HIDDEN, n_targets)
         )
@@ -86,7 +92,7 @@ def fit_raw_expert(
         return (torch.from_numpy(race_inputs(x)), torch.from_numpy(lv)), torch.from_numpy(scaled)
 
     torch.manual_seed(config.seed)
-    net = RawExpertNet(fit_x.shape[2], fit_y.shape[1])
+    net = RawExpertNet(fit_x.shape[2], fit_y.shape[1], config.layers)
     plan = EpochPlan(
         config.epochs, config.batch_size, config.learning_rate, config.seed, per_batch=True
     )
@@ -102,7 +108,7 @@ def fit_raw_expert(
     )
     expert = RawExpert(
         fitted.weights,
-        tuple(stride for _, _, stride in CONV_LAYERS),
+        tuple(stride for _, _, stride in config.layers),
         level_mean,
         level_sd,
         target_mean,
