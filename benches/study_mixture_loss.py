@@ -82,7 +82,7 @@ def subset_study(model, sub: Subset, everything: bool = True) -> dict:
     experts = model.experts
     own = None
     if experts is not None and sub.fault_kind in experts.experts:
-        own = r2(y, experts.given(sub.fault_kind, inputs)[:, 0])
+        own = r2(y, experts.given(sub.fault_kind, inputs, x)[:, 0])
     shown = kind_labels(sub.fault_kind, sub.all_labels, model.fault_heads.rule)[idx]
     read = np.argmax(softmax(raw[KIND_HEAD]), axis=1)
     return {

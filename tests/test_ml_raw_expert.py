@@ -244,6 +244,29 @@ def test_predict_with_the_kind_given_is_the_raw_experts_answer(capsys, tmp_path,
     assert "the wear expert's" in given["calibration"]["calibrated_for"]
 
 
+def test_evaluate_scores_a_raw_experts_subset_with_its_kind_given(capsys, raw_model):
+    """evaluate --json: subsets.<S>.kind_given of a raw kind is the raw expert's own reading
+    of the test windows, and the model's R^2 is its mixture's, which reads them too."""
+    from antpoint.ml.checkpoint import load_model
+    from antpoint.ml.evaluate import r2
+
+    _, path, data, _ = raw_model
+    loaded = load_model(path)
+    assert loaded.experts is not None
+    code = main(["evaluate", "--model", str(path), "--dataset", data.path, "--json",
+                 "--no-baseline"])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    out = json.loads(captured.out)
+    for name, kind in (("S2", "outer"), ("S3", "wear")):
+        sub = data.subsets[name]
+        windows, truth = sub.signals[sub.test], sub.labels[sub.test, 0]
+        alone = loaded.experts.experts[kind].read(windows)[:, 0]
+        assert out["subsets"][name]["kind_given"]["r2"] == pytest.approx(r2(truth, alone))
+        mixed = loaded.predict_windows(windows)[:, 0]
+        assert out["subsets"][name]["r2"] == pytest.approx(r2(truth, mixed))
+
+
 def test_model_info_says_which_experts_read_the_window(capsys, monkeypatch, raw_model):
     monkeypatch.setenv("COLUMNS", "400")  # the table's cells on one line each
     _, path, _, _ = raw_model

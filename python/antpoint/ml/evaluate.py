@@ -223,7 +223,7 @@ def kind_given_metrics(
     ):
         return None
     expert = experts.experts[kind]
-    predicted = expert.predict(_inputs(model, result, windows))[:, j]
+    predicted = expert.predict(_inputs(model, result, windows), windows)[:, j]
     truth = result.y_true[:, j]
     return {
         "kind": kind,

@@ -100,9 +100,9 @@ from antpoint.signal.features import DEFAULT_HOP, FEATURE_SET, feature_names
 
 DEVICES = ("auto", "cpu", "cuda")
 #: A raw-window expert's epoch over a window, in GRU expert epochs over a case: how the
-#: workers' lanes are balanced. Measured with one thread on paper-robust's windows: 0.75 ms
-#: against the wear expert's 0.24 ms in the recipe's worker (docs/learning.md).
-RAW_EXPERT_COST = 3.0
+#: workers' lanes are balanced. Measured in the paper-robust recipe's worker (one thread,
+#: beside the main network): 0.61 ms against the GRU wear expert's 0.24 ms (docs/learning.md).
+RAW_EXPERT_COST = 2.5
 
 
 @dataclass(frozen=True)

@@ -316,7 +316,10 @@ def render_html(report: Report) -> str:
                 ["sample rate", f"{model['fs_hz']:g} Hz"],
                 ["noise in training", escape(str(model.get("noise")))],
                 ["targets", escape(", ".join(model["targets"]))],
-                ["per-kind experts", _experts_cell(model.get("experts") or {})],
+                [
+                    "per-kind experts",
+                    _experts_cell(model.get("experts") or {}, model.get("expert_networks") or {}),
+                ],
                 ["written by", f"antpoint {escape(str(model.get('antpoint_version')))}"],
             ],
             left=2,
@@ -330,8 +333,12 @@ def render_html(report: Report) -> str:
     return "\n".join(parts) + "\n"
 
 
-def _experts_cell(experts: dict) -> str:
+def _experts_cell(experts: dict, networks: dict) -> str:
     if not experts:
         return "none: one network for every kind"
-    kinds = ", ".join(f"{escape(k)} ({escape(', '.join(v))})" for k, v in experts.items())
+    kinds = ", ".join(
+        f"{escape(k)} ({escape(', '.join(v))}"
+        f"{'; from the raw window' * (networks.get(k) == 'raw_window')})"
+        for k, v in experts.items()
+    )
     return f"{kinds}, mixed by the kind's probability"
