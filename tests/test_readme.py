@@ -54,6 +54,12 @@ NOT_RUN = {
         "tests/test_ml_cli.py trains with --features ap10-v2 and with --average-epochs on the "
         "command line, tests/test_ml_experts.py the wear expert with --wear-expert-healthy"
     ),
+    "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20 "
+    "--features ap10-v2 --average-epochs 2 --out robust4.pt --threads 1 --log-rms --stop-on mse "
+    "--experts --wear-expert-healthy --raw-experts wear,outer --workers 3": (
+        "13-16 minutes on the three full robust draws above (docs/learning.md); "
+        "tests/test_ml_raw_expert.py trains with --raw-experts on the command line"
+    ),
     "antpoint predict --model robust.pt run.h5 --rpm 300 --kind outer --json": (
         "needs the robust model above; tests/test_ml_experts.py predicts --kind with experts on "
         "the command line"
