@@ -57,6 +57,7 @@ from antpoint import __version__, interrupts
 from antpoint.errors import ConfigError
 from antpoint.limits import check_number, check_threads, usable_cores
 from antpoint.ml.calibration import (
+    Calibration,
     after_training,
     calibrate,
     calibrate_predictions,
@@ -651,12 +652,7 @@ def fit_expert(
     # Its own interval, for predict --kind: the expert alone on its subsets' calibration part,
     # which it did not fit (null where the part is too small for one).
     own = calibrate(stored, cal["x"], cal["y"])
-    entry["calibration"] = None
-    if own is not None:
-        header, own_arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
-        entry["calibration"] = header
-        arrays.update(own_arrays)
-    return entry, arrays
+    return _with_own_interval(entry, arrays, own, kind)
 
 
 def fit_raw_window_expert(
@@ -689,7 +685,7 @@ def fit_raw_window_expert(
         "training": record,
         "seconds": seconds,
     }
-    arrays = Experts.arrays_of(kind, expert.weights, expert.normalisation_arrays())
+    arrays = dict(Experts.arrays_of(kind, expert.weights, expert.normalisation_arrays()))
     own = calibrate_predictions(
         expert.read(cal["x"]),
         cal["y"],
@@ -697,6 +693,12 @@ def fit_raw_window_expert(
         fit["y"].min(axis=0) >= 0 if len(fit["y"]) else np.zeros(len(part.targets), bool),
         frame_features(cal["x"], input_spec(part, config)),
     )
+    return _with_own_interval(entry, arrays, own, kind)
+
+
+def _with_own_interval(entry: dict, arrays: dict, own: Calibration | None, kind: str):
+    """An expert's entry and arrays with its own interval ``own`` (the entry's calibration
+    null where its calibration part was too small for one)."""
     entry["calibration"] = None
     if own is not None:
         header, own_arrays = own.to_extension(f"{EXPERTS_EXTENSION}/{kind}/calibration")
