@@ -39,3 +39,10 @@ quietly python3 -m antpoint train --dataset "$work/k600.h5" --out "$work/race.pt
 "$work/venv/bin/antpoint" model info "$work/race.pt" --json > race_info.json
 "$work/venv/bin/antpoint" predict --model "$work/race.pt" rec.h5 --rpm 300 --json > race.json 2> /dev/null
 "$work/venv/bin/python" -c "import json; i = json.load(open('race_info.json')); d = json.load(open('race.json')); assert i['race'] is not None, i; p = d['fault']['probabilities']; assert p['inner'] + p['outer'] >= 1e-3, p; print('wheel: predict --json without torch ok (a model with a race network, run on the record), spall probability', round(p['inner'] + p['outer'], 4))"
+# With --raw-experts, so that a raw-window expert's numpy path runs without torch too, mixed and
+# with its kind given.
+quietly python3 -m antpoint train --dataset "$work/tiny.h5" --out "$work/raw.pt" --epochs 2 --experts --raw-experts outer --raw-expert-epochs 2
+"$work/venv/bin/antpoint" model info "$work/raw.pt" --json > raw_info.json
+"$work/venv/bin/antpoint" predict --model "$work/raw.pt" rec.h5 --rpm 300 --json > raw.json 2> /dev/null
+"$work/venv/bin/antpoint" predict --model "$work/raw.pt" rec.h5 --rpm 300 --kind outer --json > raw_given.json 2> /dev/null
+"$work/venv/bin/python" -c "import json; i = json.load(open('raw_info.json')); d = json.load(open('raw.json')); g = json.load(open('raw_given.json')); assert i['expert_networks']['outer'] == 'raw_window', i; assert g['fault']['kind_given'] == 'outer', g; print('wheel: predict --json and --kind outer without torch ok (a raw-window outer expert), axis error', d['axis_error_arcsec']['median'], 'and', g['axis_error_arcsec']['median'], 'arcsec')"
