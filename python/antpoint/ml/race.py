@@ -50,6 +50,11 @@ SKIP_WEIGHT = 1e-3
 _TINY = 1e-300
 
 
+def layers_header(plan: tuple[tuple[int, int, int], ...] = CONV_LAYERS) -> list[dict]:
+    """Convolutions (output channels, kernel, stride) as a checkpoint header lists them."""
+    return [{"channels": c, "kernel": k, "stride": s} for c, k, s in plan]
+
+
 def race_inputs(windows: np.ndarray) -> np.ndarray:
     """Windows (n, samples, channels) -> the race network's input (n, channels, samples),
     float32: each channel's mean removed, divided by the window's RMS (an all-zero window

@@ -89,8 +89,8 @@ from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
 from antpoint.ml.ood import frame_features
 from antpoint.ml.parallel import Lanes, Task, balanced
 from antpoint.ml.predictor import REGRESSION_HEAD, head_outputs
-from antpoint.ml.race import CONV_LAYERS, HIDDEN, RACES, RaceNetwork
 from antpoint.ml.race import EXTENSION as RACE_EXTENSION
+from antpoint.ml.race import HIDDEN, RACES, RaceNetwork, layers_header
 from antpoint.ml.race_training import RACE_NETWORK, RaceConfig, fit_race_network, spall_windows
 from antpoint.ml.raw_expert import NETWORK as RAW_WINDOW
 from antpoint.ml.raw_expert_training import RawExpertConfig, fit_raw_expert
@@ -532,7 +532,7 @@ def attach_race(
         return False
     model.extensions[RACE_EXTENSION] = {
         "classes": list(RACES),
-        "layers": [{"channels": c, "kernel": k, "stride": s} for c, k, s in CONV_LAYERS],
+        "layers": layers_header(),
         "hidden": HIDDEN,
         "input": "the window, each channel's mean removed, over its RMS",
         "split": "p(inner) + p(outer) of the kind head, shared as the race network reads it",
@@ -670,10 +670,11 @@ def fit_raw_window_expert(
         torch.set_num_threads(config.threads)
     carve = (config.seed, config.validation_fraction, config.calibration_fraction, None)
     fit, val, cal = (_pooled(part, name, *carve) for name in ("fit", "val", "cal"))
+    raw_config = RawExpertConfig(epochs=config.raw_expert_epochs, seed=config.seed)
     expert, record, seconds = fit_raw_expert(
         (fit["x"], fit["y"]),
         (val["x"], val["y"]),
-        RawExpertConfig(epochs=config.raw_expert_epochs, seed=config.seed),
+        raw_config,
         expert_name(kind),
         on_epoch,
         on_batch,
@@ -681,7 +682,7 @@ def fit_raw_window_expert(
     entry: dict = {
         "network": RAW_WINDOW,
         "subsets": list(part.subsets),
-        "layers": [{"channels": c, "kernel": k, "stride": s} for c, k, s in CONV_LAYERS],
+        "layers": layers_header(raw_config.layers),
         "training": record,
         "seconds": seconds,
     }
@@ -690,7 +691,7 @@ def fit_raw_window_expert(
         expert.read(cal["x"]),
         cal["y"],
         part.targets,
-        fit["y"].min(axis=0) >= 0 if len(fit["y"]) else np.zeros(len(part.targets), bool),
+        fit["y"].min(axis=0) >= 0,  # fit_raw_expert refuses an empty fit part
         frame_features(cal["x"], input_spec(part, config)),
     )
     return _with_own_interval(entry, arrays, own, kind)
