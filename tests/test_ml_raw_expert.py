@@ -308,18 +308,19 @@ def test_a_checkpoint_whose_raw_expert_is_broken_is_refused(raw_model, tmp_path)
 
 
 def test_train_raw_experts_on_the_command_line(capsys, tmp_path, kind_dataset):
+    """The README recipe's choice: the outer expert on the raw window, the others GRUs."""
     from antpoint.ml.checkpoint import load_model
 
     out = tmp_path / "m.pt"
     code = main(["train", "--dataset", str(kind_dataset), "--out", str(out), "--epochs", "1",
-                 "--experts", "--raw-experts", "wear", "--raw-expert-epochs", "1",
+                 "--experts", "--raw-experts", "outer", "--raw-expert-epochs", "1",
                  "--threads", "1", "--json"])  # fmt: skip
     captured = capsys.readouterr()
     assert code == 0, captured.err
     summary = json.loads(captured.out)
-    assert summary["expert_networks"] == {"inner": "gru", "outer": "gru", "wear": "raw_window"}
+    assert summary["expert_networks"] == {"inner": "gru", "outer": "raw_window", "wear": "gru"}
     loaded = load_model(out)
-    assert loaded.experts is not None and isinstance(loaded.experts.experts["wear"], RawExpert)
+    assert loaded.experts is not None and isinstance(loaded.experts.experts["outer"], RawExpert)
 
 
 @pytest.mark.parametrize(
