@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import numpy as np
@@ -313,6 +315,31 @@ def test_predict_with_the_kind_given_is_that_experts_answer(capsys, tmp_path, ex
     )
     assert given["axis_error_arcsec"]["median"] == pytest.approx(expert_alone, rel=1e-6)
     assert "the wear expert's" in given["calibration"]["calibrated_for"]
+
+
+def test_predict_with_experts_imports_neither_torch_nor_scipy(tmp_path, expert_model):
+    """A record at the model's rate needs no scipy (docs/trust.md, "Fast"): the mixture's
+    temperature is fitted with scipy.optimize at training, and `predict` only divides by it.
+    Imported at the top of its module, scipy.optimize took 0.4-0.9 s of every prediction."""
+    from ml_fixtures import case_signals
+
+    _, path, _, _ = expert_model
+    record = tmp_path / "r.csv"
+    x = case_signals(1.0, 0.5, np.random.default_rng(3), n=2000)
+    header = "left_outer_x,left_outer_y,left_pedestal_y"
+    np.savetxt(record, x, delimiter=",", header=header, comments="")
+    code = (
+        "import sys\n"
+        "from antpoint.cli.app import main\n"
+        f"code = main(['predict', {str(record)!r}, '--model', {str(path)!r}, '--fs', '10000',"
+        " '--allow-extrapolation', '--json'])\n"
+        "assert code == 0, code\n"
+        "loaded = [m for m in ('torch', 'scipy') if m in sys.modules]\n"
+        "assert not loaded, loaded\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["fault"]["kind"] in KINDS
 
 
 def _inputs(model, x):

@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from antpoint.ml.kinds import softmax
 
@@ -59,6 +58,10 @@ def fit_temperature(logits: np.ndarray, kinds: np.ndarray) -> TemperatureFit | N
     z, k = np.asarray(logits, dtype=float)[known], np.asarray(kinds)[known]
     if k.size < MIN_WINDOWS or np.unique(k).size < 2:
         return None
+    # Imported here, not at the top: `predict` imports this module for `tempered` alone, and
+    # scipy.optimize took 0.4-0.9 s of every prediction's start (docs/learning.md).
+    from scipy.optimize import minimize_scalar
+
     # Searched in log T: the loss is smooth there and the bounds are symmetric about T = 1.
     found = minimize_scalar(
         lambda s: log_loss(z, k, float(np.exp(s))),
