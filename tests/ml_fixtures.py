@@ -125,6 +125,19 @@ def write_csv(path: Path, x: np.ndarray, fs: float = FS, header: str = "time,acc
     return path
 
 
+def evaluate_json(capsys, model: Path, dataset: str | Path) -> dict:
+    """``antpoint evaluate --json --no-baseline`` of a model on a dataset, its exit 0 checked."""
+    import json
+
+    from antpoint.cli.app import main
+
+    code = main(["evaluate", "--model", str(model), "--dataset", str(dataset), "--json",
+                 "--no-baseline"])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    return json.loads(captured.out)
+
+
 def rewrite_checkpoint(src: Path, dst: Path, header=None, arrays=None) -> Path:
     """A copy of a checkpoint with its header changed by ``header(dict)`` and/or its arrays by
     ``arrays(dict of name -> array)`` (both change in place), for the tests of bad files."""

@@ -320,7 +320,7 @@ def test_predict_with_the_kind_given_is_that_experts_answer(capsys, tmp_path, ex
 def test_predict_with_experts_imports_neither_torch_nor_scipy(tmp_path, expert_model):
     """A record at the model's rate needs no scipy (docs/trust.md, "Fast"): the mixture's
     temperature is fitted with scipy.optimize at training, and `predict` only divides by it.
-    Imported at the top of its module, scipy.optimize took 0.4-0.9 s of every prediction."""
+    Imported at the top of its module, scipy.optimize took 0.31-0.46 s of every prediction."""
     from ml_fixtures import case_signals
 
     _, path, _, _ = expert_model
@@ -415,15 +415,12 @@ def test_evaluate_scores_each_subset_with_its_kind_given(capsys, expert_model):
     from antpoint.ml.checkpoint import load_model
     from antpoint.ml.evaluate import r2, rmse
     from antpoint.ml.inputs import build_inputs
+    from ml_fixtures import evaluate_json
 
     _, path, data, _ = expert_model
     loaded = load_model(path)
     assert loaded.experts is not None
-    code = main(["evaluate", "--model", str(path), "--dataset", data.path, "--json",
-                 "--no-baseline"])  # fmt: skip
-    captured = capsys.readouterr()
-    assert code == 0, captured.err
-    out = json.loads(captured.out)
+    out = evaluate_json(capsys, path, data.path)
     for name, kind in (("S1", "inner"), ("S2", "outer"), ("S3", "wear")):
         given = out["subsets"][name]["kind_given"]
         sub = data.subsets[name]

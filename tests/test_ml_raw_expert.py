@@ -249,15 +249,12 @@ def test_evaluate_scores_a_raw_experts_subset_with_its_kind_given(capsys, raw_mo
     of the test windows, and the model's R^2 is its mixture's, which reads them too."""
     from antpoint.ml.checkpoint import load_model
     from antpoint.ml.evaluate import r2
+    from ml_fixtures import evaluate_json
 
     _, path, data, _ = raw_model
     loaded = load_model(path)
     assert loaded.experts is not None
-    code = main(["evaluate", "--model", str(path), "--dataset", data.path, "--json",
-                 "--no-baseline"])  # fmt: skip
-    captured = capsys.readouterr()
-    assert code == 0, captured.err
-    out = json.loads(captured.out)
+    out = evaluate_json(capsys, path, data.path)
     for name, kind in (("S2", "outer"), ("S3", "wear")):
         sub = data.subsets[name]
         windows, truth = sub.signals[sub.test], sub.labels[sub.test, 0]

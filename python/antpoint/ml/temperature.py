@@ -59,7 +59,7 @@ def fit_temperature(logits: np.ndarray, kinds: np.ndarray) -> TemperatureFit | N
     if k.size < MIN_WINDOWS or np.unique(k).size < 2:
         return None
     # Imported here, not at the top: `predict` imports this module for `tempered` alone, and
-    # scipy.optimize took 0.4-0.9 s of every prediction's start (docs/learning.md).
+    # scipy.optimize took 0.31-0.46 s of every prediction's start (docs/trust.md, "Fast").
     from scipy.optimize import minimize_scalar
 
     # Searched in log T: the loss is smooth there and the bounds are symmetric about T = 1.

@@ -697,7 +697,9 @@ def fit_raw_window_expert(
     return _with_own_interval(entry, arrays, own, kind)
 
 
-def _with_own_interval(entry: dict, arrays: dict, own: Calibration | None, kind: str):
+def _with_own_interval(
+    entry: dict, arrays: dict, own: Calibration | None, kind: str
+) -> tuple[dict, dict]:
     """An expert's entry and arrays with its own interval ``own`` (the entry's calibration
     null where its calibration part was too small for one)."""
     entry["calibration"] = None
