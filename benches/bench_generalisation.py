@@ -406,6 +406,17 @@ def main() -> None:
         default=None,
         help="epochs of each raw-window expert (train --raw-expert-epochs)",
     )
+    ap.add_argument(
+        "--augment-snr",
+        default=None,
+        help="LO,HI dB: more noise on a share of the fit windows each epoch (train --augment-snr)",
+    )
+    ap.add_argument(
+        "--augment-share",
+        type=float,
+        default=None,
+        help="the share re-noised each epoch (train --augment-share; default 0.5)",
+    )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(
         "--threads", type=int, default=1, help="torch and baseline threads (1: fastest here)"
@@ -436,6 +447,7 @@ def main() -> None:
     import torch
     from threadpoolctl import threadpool_limits
 
+    from antpoint.cli.train import augment_argument
     from antpoint.ml.train import TrainConfig
 
     torch.set_num_threads(args.threads)
@@ -471,6 +483,10 @@ def main() -> None:
             options["raw_experts"] = tuple(args.raw_experts.split(","))
             if args.raw_expert_epochs:
                 options["raw_expert_epochs"] = args.raw_expert_epochs
+        if args.augment_snr:
+            options["augment_snr"] = args.augment_snr
+            if args.augment_share is not None:
+                options["augment_share"] = args.augment_share
         if options.get("experts"):
             # Named either way: a checkpoint trained before the temperature has neither tag.
             options["temper_mix"] = not args.no_temper_mix
@@ -489,7 +505,8 @@ def main() -> None:
             threads=args.threads,
             device="cpu",
             workers=_workers(args, bool(options.get("experts"))),
-            **options,  # type: ignore[arg-type]
+            augment=augment_argument(options.get("augment_snr"), options.get("augment_share")),
+            **{k: v for k, v in options.items() if not k.startswith("augment_")},  # type: ignore[arg-type]
         )
         model, seconds = _train_or_load(data, model_path, config)
         print(

@@ -43,7 +43,16 @@ def _training_text(t: dict[str, Any]) -> str:
         f"{t['epochs_run']} epochs (best {t.get('best_epoch')}, validation loss "
         f"{'-' if loss is None else f'{loss:.3g}'}), {t.get('n_fit')} fit / "
         f"{t.get('n_validation')} validation cases; weights {weights_text(t.get('average_epochs'))}"
+        f"{augment_text(t.get('augment'))}"
     )
+
+
+def augment_text(augment: dict[str, Any] | None) -> str:
+    """The noise added in training (``train --augment-snr``), for model info and train."""
+    if not augment:
+        return ""
+    lo, hi = augment["snr_db"]
+    return f"; {augment['share']:.0%} of the fit windows re-noised each epoch to {lo:g}-{hi:g} dB"
 
 
 def weights_text(average_epochs: float | None) -> str:

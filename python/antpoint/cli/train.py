@@ -27,7 +27,7 @@ from rich.progress import (
 from rich.table import Table
 
 from antpoint.cli.app import app
-from antpoint.cli.model import mix_temperature_text, race_text, weights_text
+from antpoint.cli.model import augment_text, mix_temperature_text, race_text, weights_text
 from antpoint.cli.options import (
     CHECKPOINT,
     Device,
@@ -41,6 +41,7 @@ from antpoint.cli.options import (
 )
 from antpoint.errors import ConfigError
 from antpoint.ml.info import expert_networks, mix_temperature, race_summary
+from antpoint.ml.noise_augment import NoiseAugment
 
 EXAMPLES_TRAIN = """
 Examples:
@@ -139,6 +140,27 @@ def train_command(
         typer.Option(
             "--raw-expert-epochs",
             help="Epochs of each raw-window expert (cosine schedule; default: 20).",
+            show_default=False,
+        ),
+    ] = None,
+    augment_snr: Annotated[
+        str | None,
+        typer.Option(
+            "--augment-snr",
+            help="LO,HI in dB: each epoch, more white noise on a share of the fit windows "
+            "(--augment-share), down to a relative SNR drawn between LO and HI for each; a "
+            "window already as noisy keeps its own. The main network and the experts learn "
+            "the loud end of the range from every case, not the few drawn there "
+            "(docs/learning.md). Validation and the test split keep their stored windows.",
+            show_default=False,
+        ),
+    ] = None,
+    augment_share: Annotated[
+        float | None,
+        typer.Option(
+            "--augment-share",
+            help="With --augment-snr: the share of the fit windows re-noised each epoch "
+            "(default: 0.5).",
             show_default=False,
         ),
     ] = None,
@@ -298,6 +320,7 @@ def train_command(
     ):
         check_number(name, value)
     raw_kinds = raw_experts_argument(raw_experts, raw_expert_epochs)
+    augment = augment_argument(augment_snr, augment_share)
     for name, weight in (("--kind-weight", kind_weight), ("--width-weight", width_weight)):
         if not 0.0 <= weight <= 1e3:
             raise ConfigError(f"{name} {weight:g}: expected a weight from 0 to 1000")
@@ -307,7 +330,13 @@ def train_command(
         raise ConfigError(f"--channel {twice}: given twice; name each channel once")
 
     from antpoint.ml.checkpoint import save_model
-    from antpoint.ml.data import TRAINING_COPIES, WORKER_BYTES, WORKER_COPIES, load_datasets
+    from antpoint.ml.data import (
+        AUGMENT_COPIES,
+        TRAINING_COPIES,
+        WORKER_BYTES,
+        WORKER_COPIES,
+        load_datasets,
+    )
     from antpoint.ml.experts import EXPERT_KINDS
     from antpoint.ml.raw_expert_training import RawExpertConfig
     from antpoint.ml.train import (
@@ -348,6 +377,7 @@ def train_command(
         wear_expert_healthy=wear_expert_healthy,
         temper_mix=temper_mix,
         raw_experts=raw_kinds,
+        augment=augment,
         raw_expert_epochs=(
             RawExpertConfig.epochs if raw_expert_epochs is None else raw_expert_epochs
         ),
@@ -370,11 +400,12 @@ def train_command(
     # process before it starts: at most one more copy of each dataset's signals.
     beside = config.workers - 1
     race_copy = 1.0 if race and beside else 0.0
+    augment_copy = AUGMENT_COPIES if augment is not None else 0.0
     data = load_datasets(
         dataset,
         subsets_argument(subset),
         channels=channel or None,
-        copies=TRAINING_COPIES + (WORKER_COPIES if beside else 0.0) + race_copy,
+        copies=TRAINING_COPIES + (WORKER_COPIES if beside else 0.0) + race_copy + augment_copy,
         extra_bytes=beside * WORKER_BYTES,
     )
     source = " + ".join(data.paths)
@@ -491,6 +522,7 @@ def train_command(
                     "n_calibration",
                     "device",
                     "average_epochs",
+                    "augment",
                 )
             },
             "processes": processes,
@@ -513,6 +545,7 @@ def train_command(
         ("best epoch", str(t["best_epoch"])),
         ("best validation loss", f"{t['best_val_loss']:.3e}"),
         ("weights", weights_text(t["average_epochs"])),
+        ("more noise", augment_text(t["augment"]).removeprefix("; ") or "none"),
         (
             "fit / validation / calibration cases",
             f"{t['n_fit']} / {t['n_validation']} / {t.get('n_calibration', 0)}",
@@ -558,6 +591,28 @@ def raw_experts_argument(text: str | None, epochs: int | None) -> tuple[str, ...
     if not all(kinds):
         raise ConfigError(f"--raw-experts {text!r}: give kinds such as wear,outer")
     return kinds
+
+
+def augment_argument(text: str | None, share: float | None) -> NoiseAugment | None:
+    """``--augment-snr 0,10`` and ``--augment-share`` as the augmentation (checked), or None;
+    ``--augment-share`` needs ``--augment-snr``."""
+    if text is None:
+        if share is not None:
+            raise ConfigError(
+                "--augment-share: only the augmentation reads it; add --augment-snr, or drop "
+                "--augment-share"
+            )
+        return None
+    parts = text.split(",")
+    try:
+        lo, hi = (float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(
+            f"--augment-snr {text!r}: give the lowest and highest SNR in dB, such as 0,10"
+        ) from None
+    augment = NoiseAugment((lo, hi), NoiseAugment.share if share is None else share)
+    augment.check()
+    return augment
 
 
 def _race_json(extensions: dict, verdict: dict | None) -> dict | None:

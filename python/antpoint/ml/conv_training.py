@@ -79,10 +79,13 @@ def fit_epochs(
     classifies: bool = False,
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
+    epoch_inputs: Callable[[int], tuple[torch.Tensor, ...]] | None = None,
 ) -> Fitted:
     """Train ``net`` (built just after ``torch.manual_seed(plan.seed)``) on ``fit`` (its
     inputs, the targets), keep the epoch with the lowest ``loss_fn`` on ``val``. A network
-    that ``classifies`` also records its validation accuracy (the argmax of its outputs)."""
+    that ``classifies`` also records its validation accuracy (the argmax of its outputs).
+    ``epoch_inputs``, where given, makes each epoch's fit inputs (from its number, 1 first)
+    in place of ``fit``'s: the same rows, the same targets."""
     (fit_in, fit_y), (val_in, val_y) = fit, val
     n = len(fit_y)
     # A small training set still gets some steps per epoch: at least 16 batches, of 16 or more.
@@ -101,11 +104,12 @@ def fit_epochs(
         start = time.perf_counter()
         net.train()
         order = torch.randperm(n, generator=shuffler)
+        inputs = fit_in if epoch_inputs is None else epoch_inputs(epoch)
         total = 0.0
         for b, i in enumerate(range(0, n, batch_size), start=1):
             idx = order[i : i + batch_size]
             optimiser.zero_grad()
-            loss = loss_fn(net(*(t[idx] for t in fit_in)), fit_y[idx])
+            loss = loss_fn(net(*(t[idx] for t in inputs)), fit_y[idx])
             loss.backward()
             optimiser.step()
             if plan.per_batch:

@@ -41,6 +41,11 @@ TRAINING_COPIES = 5.0
 #: 1.26 GB, so 0.6 GB a worker and 1.4 times the signals, shared by the workers however many
 #: they are (each holds only its experts' subsets).
 WORKER_COPIES = 1.4
+#: With train --augment-snr: each network holds its fit inputs twice (the stored ones, and the
+#: epoch's with the re-noised rows made again): the features' inputs are about a third of
+#: their signals' size, a raw-window expert's as large as its subsets' signals. Not measured;
+#: the bound of the two.
+AUGMENT_COPIES = 1.0
 WORKER_BYTES = 0.6e9
 EVALUATE_COPIES = 5.0
 #: The share of each subset's training split kept apart for the calibrated intervals and the

@@ -47,6 +47,7 @@ def model_info(path: Path) -> dict[str, Any]:
                 "n_validation",
                 "n_calibration",
                 "average_epochs",
+                "augment",
             )
         },
         "extensions": sorted(h.get("extensions", {})),

@@ -19,6 +19,7 @@ from torch import nn
 
 from antpoint.errors import ConfigError
 from antpoint.ml.conv_training import EpochPlan, conv_stack, fit_epochs, pooled
+from antpoint.ml.noise_augment import NoiseAugment, epoch_blocks
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, race_inputs
 from antpoint.ml.raw_expert import RawExpert, level_inputs
 from antpoint.ml.reports import BatchReport, EpochReport
@@ -35,10 +36,14 @@ class RawExpertConfig:
     batch_size: int = 128
     learning_rate: float = 1e-3
     seed: int = 0
+    #: More noise on a share of the fit windows each epoch (antpoint.ml.noise_augment).
+    augment: NoiseAugment | None = None
 
     def check(self) -> None:
         if self.epochs < 1:
             raise ConfigError(f"--raw-expert-epochs: need at least 1, got {self.epochs}")
+        if self.augment is not None:
+            self.augment.check()
 
 
 class RawExpertNet(nn.Module):
@@ -67,12 +72,16 @@ def fit_raw_expert(
     name: str,
     on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[BatchReport], None] | None = None,
+    fit_noise: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[RawExpert, dict, float]:
     """Train on ``fit`` (windows (n, samples, channels), targets (n, targets)), keep the best
     epoch on ``val``; return the expert (numpy, without its interval), the training's record and
     its seconds.
-    ``name`` is the network's in the progress reports."""
+    ``name`` is the network's in the progress reports. With ``config.augment``, ``fit_noise``
+    gives the fit windows' relative SNR (dB; NaN: none) and absolute floor (g)."""
     config.check()
+    if config.augment is not None and fit_noise is None:
+        raise ConfigError(f"{name}: more noise needs the fit windows' own noise levels")
     (fit_x, fit_y), (val_x, val_y) = fit, val
     if len(fit_y) < 2 or len(val_y) < 1:
         raise ConfigError(
@@ -91,6 +100,22 @@ def fit_raw_expert(
         scaled = ((np.asarray(y, dtype=np.float64) - target_mean) / target_sd).astype(np.float32)
         return (torch.from_numpy(race_inputs(x)), torch.from_numpy(lv)), torch.from_numpy(scaled)
 
+    fit_in, fit_t = tensors(fit_x, fit_y)
+    epoch_inputs = None
+    if config.augment is not None:
+        assert fit_noise is not None  # refused above
+        augment, (snr, floor) = config.augment, fit_noise
+
+        def epoch_inputs(epoch: int) -> tuple[torch.Tensor, ...]:
+            rng = np.random.default_rng([config.seed, epoch])
+            raw, lv = (t.clone() for t in fit_in)
+            for index, windows in epoch_blocks(fit_x, snr, floor, augment, rng):
+                rows = torch.from_numpy(index)
+                raw[rows] = torch.from_numpy(race_inputs(windows))
+                level = (level_inputs(windows) - level_mean) / level_sd
+                lv[rows] = torch.from_numpy(level.astype(np.float32))
+            return raw, lv
+
     torch.manual_seed(config.seed)
     net = RawExpertNet(fit_x.shape[2], fit_y.shape[1], config.layers)
     plan = EpochPlan(
@@ -98,13 +123,14 @@ def fit_raw_expert(
     )
     fitted = fit_epochs(
         net,
-        tensors(fit_x, fit_y),
+        (fit_in, fit_t),
         tensors(val_x, val_y),
         nn.MSELoss(),
         plan,
         name,
         on_epoch=on_epoch,
         on_batch=on_batch,
+        epoch_inputs=epoch_inputs,
     )
     expert = RawExpert(
         fitted.weights,
@@ -124,6 +150,7 @@ def fit_raw_expert(
         "learning_rate": config.learning_rate,
         "schedule": "cosine",
         "seed": config.seed,
+        "augment": None if config.augment is None else config.augment.to_dict(),
         "history": fitted.history,
     }
     return expert, record, fitted.seconds

@@ -86,6 +86,7 @@ from antpoint.ml.kinds import (
     shows_its_kind,
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
+from antpoint.ml.noise_augment import NoiseAugment, epoch_blocks
 from antpoint.ml.ood import frame_features
 from antpoint.ml.parallel import Lanes, Task, balanced
 from antpoint.ml.predictor import REGRESSION_HEAD, head_outputs
@@ -178,6 +179,10 @@ class TrainConfig:
     #: noise).
     raw_experts: tuple[str, ...] = ()
     raw_expert_epochs: int = RawExpertConfig.epochs
+    #: Each epoch, more noise on a share of the fit windows of the main network and of each
+    #: expert, down to an SNR drawn over a range (antpoint.ml.noise_augment); None: the stored
+    #: windows only. The race network learns its stored windows.
+    augment: NoiseAugment | None = None
 
     def check(self) -> None:
         if self.epochs < 1:
@@ -196,6 +201,8 @@ class TrainConfig:
                 "--wear-expert-healthy"
             )
         self._check_raw_experts()
+        if self.augment is not None:
+            self.augment.check()
         if self.patience < 1:
             raise ConfigError(f"--patience: need at least 1, got {self.patience}")
         if self.batch_size < 1:
@@ -294,15 +301,19 @@ def _pooled(
     both.
 
     ``kind`` is the index into KINDS (-1: ambiguous, or no kinds learnt), ``width`` the spall's
-    width in mm where its kind is a spall that shows, NaN elsewhere.
+    width in mm where its kind is a spall that shows, NaN elsewhere. ``snr`` and ``floor`` are
+    each case's noise (:func:`case_noise`).
     """
-    xs, ys, ks, ws = [], [], [], []
-    for sub in data.subsets.values():
+    xs, ys, ks, ws, snrs, floors = [], [], [], [], [], []
+    for name, sub in data.subsets.items():
         rest, cal = carve_calibration(sub.train, cal_fraction, seed)
         fit, val = carve_validation(rest, fraction, seed)
         idx = {"fit": fit, "val": val, "cal": cal}[part]
         xs.append(sub.signals[idx])
         ys.append(sub.labels[idx])
+        snr, floor = case_noise(data, name)
+        snrs.append(snr[idx])
+        floors.append(floor[idx])
         if rule is None:
             ks.append(np.full(idx.size, -1, dtype=np.int64))
             ws.append(np.full(idx.size, np.nan))
@@ -317,7 +328,23 @@ def _pooled(
         "y": np.concatenate(ys),
         "kind": np.concatenate(ks),
         "width": np.concatenate(ws),
+        "snr": np.concatenate(snrs),
+        "floor": np.concatenate(floors),
     }
+
+
+def case_noise(data: Dataset, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Subset ``name``'s relative SNR (dB; NaN: none) and absolute noise floor (g) per case:
+    drawn per case where its spec's ``[random]`` drew them, else the spec's own."""
+    sub = data.subsets[name]
+    n = sub.signals.shape[0]
+    snr = sub.params.get("noise_snr_db")
+    if snr is None:
+        snr = np.full(n, data.attrs.get("noise_snr_db", {}).get(name, np.nan), dtype=float)
+    floor = sub.params.get("noise_floor_g")
+    if floor is None:
+        floor = np.full(n, float(data.spec.get("noise_floor_g", 0.0) or 0.0))
+    return snr, floor
 
 
 def learns_kinds(data: Dataset, config: TrainConfig) -> bool:
@@ -670,7 +697,9 @@ def fit_raw_window_expert(
         torch.set_num_threads(config.threads)
     carve = (config.seed, config.validation_fraction, config.calibration_fraction, None)
     fit, val, cal = (_pooled(part, name, *carve) for name in ("fit", "val", "cal"))
-    raw_config = RawExpertConfig(epochs=config.raw_expert_epochs, seed=config.seed)
+    raw_config = RawExpertConfig(
+        epochs=config.raw_expert_epochs, seed=config.seed, augment=config.augment
+    )
     expert, record, seconds = fit_raw_expert(
         (fit["x"], fit["y"]),
         (val["x"], val["y"]),
@@ -678,6 +707,7 @@ def fit_raw_window_expert(
         expert_name(kind),
         on_epoch,
         on_batch,
+        fit_noise=(fit["snr"], fit["floor"]),
     )
     entry: dict = {
         "network": RAW_WINDOW,
@@ -931,12 +961,16 @@ def _fit_network(
         start = time.perf_counter()
         net.train()
         order = torch.randperm(n_fit, generator=shuffler)
+        fit_x = tensors["fit_x"]
+        if config.augment is not None:
+            rng = np.random.default_rng([config.seed, epoch])
+            fit_x = _augmented_inputs(fit_x, fit, spec, norm, config.augment, rng)
         total = 0.0
         for b, i in enumerate(range(0, n_fit, config.batch_size), start=1):
             idx = order[i : i + config.batch_size]
             optimiser.zero_grad()
             loss, _ = loss_fn(
-                net.forward_heads(tensors["fit_x"][idx].to(device)),
+                net.forward_heads(fit_x[idx].to(device)),
                 tensors["fit_y"][idx].to(device),
                 tensors["fit_k"][idx].to(device),
                 tensors["fit_w"][idx].to(device),
@@ -1002,6 +1036,7 @@ def _fit_network(
             "stop_on": config.stop_on,
             "experts": config.experts,
             "average_epochs": config.average_epochs,
+            "augment": None if config.augment is None else config.augment.to_dict(),
             "optimizer": "adam",
             "loss": "mse" if heads is None else "mse + kind_weight ce + width_weight mse",
             "kind_weight": config.kind_weight if heads is not None else None,
@@ -1029,6 +1064,23 @@ def _fit_network(
         fault_heads=heads,
     )
     return model, fit, val, cal
+
+
+def _augmented_inputs(
+    inputs: torch.Tensor,
+    part: dict[str, np.ndarray],
+    spec: InputSpec,
+    norm: Normalisation,
+    augment: NoiseAugment,
+    rng: np.random.Generator,
+) -> torch.Tensor:
+    """The standardised inputs of one epoch: ``inputs`` with the rows of the windows drawn
+    for more noise (antpoint.ml.noise_augment) made again from their new windows."""
+    out = inputs.clone()
+    for index, windows in epoch_blocks(part["x"], part["snr"], part["floor"], augment, rng):
+        new = norm.standardise(build_inputs(windows, spec))
+        out[torch.from_numpy(index)] = torch.from_numpy(new)
+    return out
 
 
 def input_spec(data: Dataset, config: TrainConfig) -> InputSpec:
