@@ -415,7 +415,7 @@ def main() -> None:
         "--augment-share",
         type=float,
         default=None,
-        help="the share re-noised each epoch (train --augment-share; default 0.5)",
+        help="the share re-noised each epoch (train --augment-share; default 0.25)",
     )
     ap.add_argument("--patience", type=int, default=12)
     ap.add_argument(

@@ -118,10 +118,10 @@ def test_a_range_below_every_stored_snr_leaves_the_training_as_it_was(tmp_path, 
     above = train(data, TrainConfig(**common, augment=NoiseAugment((10.0, 20.0))))
     assert above.history["loss"] == plain.history["loss"]
     assert above.history["val_loss"] == plain.history["val_loss"]
-    # Down to 0-3 dB, half the fit windows each epoch are new: the fit loss moves.
+    # Down to 0-3 dB, a quarter of the fit windows each epoch are new: the fit loss moves.
     louder = train(data, TrainConfig(**common, augment=NoiseAugment((0.0, 3.0))))
     assert louder.history["loss"] != plain.history["loss"]
-    assert louder.meta["training"]["augment"] == {"snr_db": [0.0, 3.0], "share": 0.5}
+    assert louder.meta["training"]["augment"] == {"snr_db": [0.0, 3.0], "share": 0.25}
     assert plain.meta["training"]["augment"] is None
 
 
@@ -163,3 +163,30 @@ def test_an_augmentation_that_cannot_be_met_is_one_line(capsys, tmp_path, kind_d
     err = capsys.readouterr().err
     assert code == 1 and says in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_train_augment_snr_on_the_command_line(capsys, tmp_path, kind_dataset):
+    """The README recipe's option: recorded in the checkpoint, said by train --json and by
+    model info --json."""
+    pytest.importorskip("torch")
+    import json
+
+    from antpoint.cli.app import main
+
+    out = tmp_path / "m.pt"
+    code = main(["train", "--dataset", str(kind_dataset), "--out", str(out), "--epochs", "1",
+                 "--experts", "--augment-snr", "0,10", "--threads", "1", "--json"])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert json.loads(captured.out)["augment"] == {"snr_db": [0.0, 10.0], "share": 0.25}
+    assert main(["model", "info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["training"]["augment"] == {"snr_db": [0.0, 10.0], "share": 0.25}
+
+
+def test_model_info_says_the_noise_added_in_training_and_nothing_for_a_model_without():
+    from antpoint.cli.model import augment_text
+
+    said = augment_text({"snr_db": [0.0, 10.0], "share": 0.25})
+    assert said == "; 25% of the fit windows re-noised each epoch to 0-10 dB"
+    assert augment_text(None) == ""  # a checkpoint from before the option has no key

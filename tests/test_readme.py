@@ -49,11 +49,12 @@ NOT_RUN = {
     ),
     "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20 "
     "--features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms --stop-on mse "
-    "--experts --wear-expert-healthy --raw-experts outer": (
-        "11-12 minutes on the three full robust draws above (docs/learning.md); "
+    "--experts --wear-expert-healthy --raw-experts outer --augment-snr 0,10": (
+        "12 minutes on the three full robust draws above (docs/learning.md); "
         "tests/test_ml_cli.py trains with --features ap10-v2 and with --average-epochs on the "
         "command line, tests/test_ml_experts.py the wear expert with --wear-expert-healthy, "
-        "tests/test_ml_raw_expert.py --raw-experts"
+        "tests/test_ml_raw_expert.py --raw-experts, tests/test_ml_noise_augment.py "
+        "--augment-snr"
     ),
     "antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20 "
     "--features ap10-v2 --average-epochs 2 --out robust4.pt --threads 1 --log-rms --stop-on mse "

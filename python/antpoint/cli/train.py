@@ -61,14 +61,15 @@ Examples:
 
   antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20
       --features ap10-v2 --average-epochs 2 --out robust3.pt --threads 1 --log-rms
-      --stop-on mse --experts --wear-expert-healthy
+      --stop-on mse --experts --wear-expert-healthy --raw-experts outer --augment-snr 0,10
   (three draws of paper-robust with the frame mean among the features, the weights' moving
-  average and a wear expert that has learnt health: 9-12 min on 2 cores, docs/learning.md)
+  average, a wear expert that has learnt health, a raw-window outer expert and a quarter of
+  the windows re-noised to 0-10 dB each epoch: 12 min on 2 cores, docs/learning.md)
 
   antpoint train --dataset robust.h5 --dataset robust_s7.h5 --dataset robust_s8.h5 --epochs 20
       --features ap10-v2 --average-epochs 2 --out robust4.pt --threads 1 --log-rms
       --stop-on mse --experts --wear-expert-healthy --raw-experts wear,outer
-  (the same, with networks on the raw window as the wear and outer experts)
+  (without the added noise, with networks on the raw window as the wear and outer experts)
 
   antpoint train --dataset robust.h5 --out robust.pt --log-rms --stop-on mse --experts
       --workers 1
@@ -160,7 +161,7 @@ def train_command(
         typer.Option(
             "--augment-share",
             help="With --augment-snr: the share of the fit windows re-noised each epoch "
-            "(default: 0.5).",
+            "(default: 0.25).",
             show_default=False,
         ),
     ] = None,

@@ -35,10 +35,12 @@ BLOCK = 8192
 @dataclass(frozen=True)
 class NoiseAugment:
     """Which SNR range the re-noised windows are drawn to, and which share of the fit windows
-    is re-noised each epoch."""
+    is re-noised each epoch. A quarter by default: on the three-draw recipe (seed 6) half gained
+    S1 / S2 / S3 0.057 / 0.030 / 0.098 at SNR 0 dB and trained in 967 s; a quarter gained
+    0.049 / 0.015 / 0.077 in 709 s, inside the 15 minutes (docs/learning.md)."""
 
     snr_db: tuple[float, float]
-    share: float = 0.5
+    share: float = 0.25
 
     def check(self) -> None:
         lo, hi = self.snr_db
