@@ -148,8 +148,8 @@ def test_the_experts_and_a_raw_window_expert_learn_the_re_noised_windows_too(kin
     ("args", "says"),
     [
         (["--augment-share", "0.3"], "add --augment-snr"),
-        (["--augment-snr", "10"], "such as 0,10"),
-        (["--augment-snr", "0,x"], "such as 0,10"),
+        (["--augment-snr", "10"], "expected LOW,HIGH"),
+        (["--augment-snr", "0,x"], "expected LOW,HIGH"),
         (["--augment-snr", "10,0"], "lowest first"),
         (["--augment-snr", "0,10", "--augment-share", "2"], "--augment-share 2"),
     ],

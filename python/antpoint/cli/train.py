@@ -38,6 +38,7 @@ from antpoint.cli.options import (
     check_outputs,
     check_threads,
     echo_json,
+    parse_pair,
 )
 from antpoint.errors import ConfigError
 from antpoint.ml.info import expert_networks, mix_temperature, race_summary
@@ -604,13 +605,7 @@ def augment_argument(text: str | None, share: float | None) -> NoiseAugment | No
                 "--augment-share"
             )
         return None
-    parts = text.split(",")
-    try:
-        lo, hi = (float(p) for p in parts)
-    except ValueError:
-        raise ConfigError(
-            f"--augment-snr {text!r}: give the lowest and highest SNR in dB, such as 0,10"
-        ) from None
+    lo, hi = parse_pair("--augment-snr", text)
     augment = NoiseAugment((lo, hi), NoiseAugment.share if share is None else share)
     augment.check()
     return augment
