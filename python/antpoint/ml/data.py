@@ -572,6 +572,21 @@ def _noise(attrs, where: str) -> float:
     return float(raw.reshape(()))
 
 
+def noise_levels(data: Dataset, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Subset ``name``'s relative SNR (dB; NaN: none) and absolute noise floor (g) for every
+    case: the rule of antpoint.dataset.chunk.case_noise, as arrays over a loaded subset. Drawn
+    per case where the spec's ``[random]`` drew them (``params/``), else the spec's own."""
+    sub = data.subsets[name]
+    n = sub.signals.shape[0]
+    snr = sub.params.get("noise_snr_db")
+    if snr is None:
+        snr = np.full(n, data.attrs.get("noise_snr_db", {}).get(name, np.nan), dtype=float)
+    floor = sub.params.get("noise_floor_g")
+    if floor is None:
+        floor = np.full(n, float(data.spec.get("noise_floor_g", 0.0) or 0.0))
+    return snr, floor
+
+
 def carve_validation(
     train: np.ndarray, fraction: float = VALIDATION_FRACTION, seed: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:

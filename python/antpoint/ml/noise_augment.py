@@ -19,13 +19,17 @@ and test windows are never touched: early stopping and every figure read the sto
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from antpoint.errors import ConfigError
 from antpoint.signal.units import STANDARD_GRAVITY
+
+if TYPE_CHECKING:
+    import torch
 
 #: Windows re-noised per block: bounds the float64 copy (8192 windows of 200 samples and three
 #: channels: 39 MB) whatever the training set's size.
@@ -102,6 +106,30 @@ def epoch_blocks(
         i = index[j : j + BLOCK]
         block_rng = np.random.default_rng(seed)
         yield i, renoised(windows[i], snr_db[i], floor_g[i], target[i], block_rng)
+
+
+def epoch_inputs(
+    inputs: Sequence[torch.Tensor],
+    windows: np.ndarray,
+    noise: tuple[np.ndarray, np.ndarray],
+    augment: NoiseAugment,
+    seed: int,
+    epoch: int,
+    make: Callable[[np.ndarray], Sequence[np.ndarray]],
+) -> tuple[torch.Tensor, ...]:
+    """A network's fit inputs for one epoch: copies of ``inputs`` (the stored windows'), with
+    the rows of the windows drawn for more noise made again from their new windows by
+    ``make`` (windows -> one array per input). ``noise`` is the windows' relative SNR (dB;
+    NaN: none) and absolute floor (g); the draw follows from ``seed`` and ``epoch`` alone."""
+    import torch  # training only: predict and the CLI's parsing of --augment-snr load no torch
+
+    out = tuple(t.clone() for t in inputs)
+    rng = np.random.default_rng([seed, epoch])
+    for index, new in epoch_blocks(windows, *noise, augment, rng):
+        rows = torch.from_numpy(index)
+        for tensor, values in zip(out, make(new), strict=True):
+            tensor[rows] = torch.from_numpy(np.ascontiguousarray(values, dtype=np.float32))
+    return out
 
 
 def _relative_share(snr_db: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from torch import nn
 
 from antpoint.errors import ConfigError
 from antpoint.ml.conv_training import EpochPlan, conv_stack, fit_epochs, pooled
-from antpoint.ml.noise_augment import NoiseAugment, epoch_blocks
+from antpoint.ml.noise_augment import NoiseAugment, epoch_inputs
 from antpoint.ml.race import CONV_LAYERS, HIDDEN, race_inputs
 from antpoint.ml.raw_expert import RawExpert, level_inputs
 from antpoint.ml.reports import BatchReport, EpochReport
@@ -101,20 +101,21 @@ def fit_raw_expert(
         return (torch.from_numpy(race_inputs(x)), torch.from_numpy(lv)), torch.from_numpy(scaled)
 
     fit_in, fit_t = tensors(fit_x, fit_y)
-    epoch_inputs = None
+    inputs_of_epoch = None
     if config.augment is not None:
         assert fit_noise is not None  # refused above
-        augment, (snr, floor) = config.augment, fit_noise
+        augment, noise = config.augment, fit_noise
 
-        def epoch_inputs(epoch: int) -> tuple[torch.Tensor, ...]:
-            rng = np.random.default_rng([config.seed, epoch])
-            raw, lv = (t.clone() for t in fit_in)
-            for index, windows in epoch_blocks(fit_x, snr, floor, augment, rng):
-                rows = torch.from_numpy(index)
-                raw[rows] = torch.from_numpy(race_inputs(windows))
-                level = (level_inputs(windows) - level_mean) / level_sd
-                lv[rows] = torch.from_numpy(level.astype(np.float32))
-            return raw, lv
+        def inputs_of_epoch(epoch: int) -> tuple[torch.Tensor, ...]:
+            return epoch_inputs(
+                fit_in,
+                fit_x,
+                noise,
+                augment,
+                config.seed,
+                epoch,
+                lambda w: (race_inputs(w), (level_inputs(w) - level_mean) / level_sd),
+            )
 
     torch.manual_seed(config.seed)
     net = RawExpertNet(fit_x.shape[2], fit_y.shape[1], config.layers)
@@ -130,7 +131,7 @@ def fit_raw_expert(
         name,
         on_epoch=on_epoch,
         on_batch=on_batch,
-        epoch_inputs=epoch_inputs,
+        epoch_inputs=inputs_of_epoch,
     )
     expert = RawExpert(
         fitted.weights,

@@ -69,6 +69,7 @@ from antpoint.ml.data import (
     Dataset,
     carve_calibration,
     carve_validation,
+    noise_levels,
 )
 from antpoint.ml.experts import EXPERT_KINDS, MIX, Experts
 from antpoint.ml.experts import EXTENSION as EXPERTS_EXTENSION
@@ -86,7 +87,7 @@ from antpoint.ml.kinds import (
     shows_its_kind,
 )
 from antpoint.ml.model import HIDDEN_UNITS, GRURegressor, TrainedModel
-from antpoint.ml.noise_augment import NoiseAugment, epoch_blocks
+from antpoint.ml.noise_augment import NoiseAugment, epoch_inputs
 from antpoint.ml.ood import frame_features
 from antpoint.ml.parallel import Lanes, Task, balanced
 from antpoint.ml.predictor import REGRESSION_HEAD, head_outputs
@@ -302,7 +303,7 @@ def _pooled(
 
     ``kind`` is the index into KINDS (-1: ambiguous, or no kinds learnt), ``width`` the spall's
     width in mm where its kind is a spall that shows, NaN elsewhere. ``snr`` and ``floor`` are
-    each case's noise (:func:`case_noise`).
+    each case's noise (:func:`antpoint.ml.data.noise_levels`).
     """
     xs, ys, ks, ws, snrs, floors = [], [], [], [], [], []
     for name, sub in data.subsets.items():
@@ -311,7 +312,7 @@ def _pooled(
         idx = {"fit": fit, "val": val, "cal": cal}[part]
         xs.append(sub.signals[idx])
         ys.append(sub.labels[idx])
-        snr, floor = case_noise(data, name)
+        snr, floor = noise_levels(data, name)
         snrs.append(snr[idx])
         floors.append(floor[idx])
         if rule is None:
@@ -331,20 +332,6 @@ def _pooled(
         "snr": np.concatenate(snrs),
         "floor": np.concatenate(floors),
     }
-
-
-def case_noise(data: Dataset, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Subset ``name``'s relative SNR (dB; NaN: none) and absolute noise floor (g) per case:
-    drawn per case where its spec's ``[random]`` drew them, else the spec's own."""
-    sub = data.subsets[name]
-    n = sub.signals.shape[0]
-    snr = sub.params.get("noise_snr_db")
-    if snr is None:
-        snr = np.full(n, data.attrs.get("noise_snr_db", {}).get(name, np.nan), dtype=float)
-    floor = sub.params.get("noise_floor_g")
-    if floor is None:
-        floor = np.full(n, float(data.spec.get("noise_floor_g", 0.0) or 0.0))
-    return snr, floor
 
 
 def learns_kinds(data: Dataset, config: TrainConfig) -> bool:
@@ -963,8 +950,15 @@ def _fit_network(
         order = torch.randperm(n_fit, generator=shuffler)
         fit_x = tensors["fit_x"]
         if config.augment is not None:
-            rng = np.random.default_rng([config.seed, epoch])
-            fit_x = _augmented_inputs(fit_x, fit, spec, norm, config.augment, rng)
+            (fit_x,) = epoch_inputs(
+                (fit_x,),
+                fit["x"],
+                (fit["snr"], fit["floor"]),
+                config.augment,
+                config.seed,
+                epoch,
+                lambda w: (norm.standardise(build_inputs(w, spec)),),
+            )
         total = 0.0
         for b, i in enumerate(range(0, n_fit, config.batch_size), start=1):
             idx = order[i : i + config.batch_size]
@@ -1064,23 +1058,6 @@ def _fit_network(
         fault_heads=heads,
     )
     return model, fit, val, cal
-
-
-def _augmented_inputs(
-    inputs: torch.Tensor,
-    part: dict[str, np.ndarray],
-    spec: InputSpec,
-    norm: Normalisation,
-    augment: NoiseAugment,
-    rng: np.random.Generator,
-) -> torch.Tensor:
-    """The standardised inputs of one epoch: ``inputs`` with the rows of the windows drawn
-    for more noise (antpoint.ml.noise_augment) made again from their new windows."""
-    out = inputs.clone()
-    for index, windows in epoch_blocks(part["x"], part["snr"], part["floor"], augment, rng):
-        new = norm.standardise(build_inputs(windows, spec))
-        out[torch.from_numpy(index)] = torch.from_numpy(new)
-    return out
 
 
 def input_spec(data: Dataset, config: TrainConfig) -> InputSpec:
